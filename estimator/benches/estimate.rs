@@ -1,0 +1,195 @@
+//! Estimator speed, every model: the Rust API against the generated C
+//! called directly, side by side in one run.
+//!
+//! `cargo bench -p estimator --bench estimate` runs criterion on every
+//! variant, then an interleaved harness that alternates blocks of direct-C
+//! and Rust-API calls and reports per-round medians and their ratio, which
+//! survives the load bursts of a shared machine better than two separate
+//! criterion means. Inputs are seeded random states, cycled so that no call
+//! sees the same state twice in a row.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use criterion::Criterion;
+use estimator::generated::WorkArrays;
+use estimator::nalgebra::SVector;
+use estimator::spec::FunctionId;
+use estimator::{DynamicEstimator, GeneratedModel, Model, Parameters, Workspace};
+use rand::{RngExt, SeedableRng};
+
+const STATES: usize = 64;
+const SEED: u64 = 0x5eed_e571;
+/// Room for the outputs of an estimate function with NF <= 3.
+const OUT: usize = 17;
+const ROUNDS: usize = 301;
+const CALLS_PER_ROUND: usize = 2_000;
+
+struct Inputs<const NQ: usize, const NU: usize> {
+    q: Vec<SVector<f64, NQ>>,
+    qd: Vec<SVector<f64, NQ>>,
+    qdd: Vec<SVector<f64, NQ>>,
+    u: Vec<SVector<f64, NU>>,
+}
+
+fn inputs<const NQ: usize, const NU: usize>() -> Inputs<NQ, NU> {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(SEED);
+    let mut vector = |scale: f64| SVector::<f64, NQ>::from_fn(|_, _| scale * (rng.random::<f64>() * 2.0 - 1.0));
+    let q = (0..STATES).map(|_| vector(1.0)).collect();
+    let qd = (0..STATES).map(|_| vector(2.0)).collect();
+    let qdd = (0..STATES).map(|_| vector(5.0)).collect();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(SEED + 1);
+    let u = (0..STATES).map(|_| SVector::<f64, NU>::from_fn(|_, _| 3.0 * rng.random::<f64>())).collect();
+    Inputs { q, qd, qdd, u }
+}
+
+/// What a C caller does: fill the pointer arrays, call, read the outputs.
+fn c_direct<W: WorkArrays, const NF: usize>(
+    eval: estimator::generated::CasadiEval,
+    work: &mut W,
+    inputs: &[&[f64]],
+    out: &mut [f64; OUT],
+) -> i32 {
+    let mut arg = [std::ptr::null::<f64>(); 8];
+    for (slot, buf) in arg.iter_mut().zip(inputs) {
+        *slot = buf.as_ptr();
+    }
+    // f (NF), gram_eigenvalues (2), jtau (NF), gram (NF x NF), back to back.
+    let base = out.as_mut_ptr();
+    // SAFETY: `out` holds all four outputs (asserted NF * (NF + 2) + 2 <= OUT).
+    let res = unsafe { [base, base.add(NF), base.add(NF + 2), base.add(2 * NF + 2)] };
+    let (iw, w) = work.arrays();
+    unsafe { eval(arg.as_ptr(), res.as_ptr(), iw.as_mut_ptr(), w.as_mut_ptr(), 0) }
+}
+
+struct Row {
+    name: String,
+    c_ns: f64,
+    rust_ns: f64,
+    ratio: f64,
+}
+
+/// Registers `c` and `rust` with criterion, then times them interleaved.
+fn compare(crit: &mut Criterion, rows: &mut Vec<Row>, name: String, mut c: impl FnMut(), mut rust: impl FnMut()) {
+    let mut group = crit.benchmark_group(&name);
+    group.bench_function("c_direct", |b| b.iter(&mut c));
+    group.bench_function("rust_api", |b| b.iter(&mut rust));
+    group.finish();
+    let (c_ns, rust_ns, ratio) = interleaved(&mut c, &mut rust);
+    rows.push(Row { name, c_ns, rust_ns, ratio });
+}
+
+/// Per-round medians of alternating blocks of `a` and `b` calls.
+fn interleaved(a: &mut impl FnMut(), b: &mut impl FnMut()) -> (f64, f64, f64) {
+    fn time(f: &mut impl FnMut()) -> f64 {
+        let start = Instant::now();
+        for _ in 0..CALLS_PER_ROUND {
+            f();
+        }
+        start.elapsed().as_nanos() as f64 / CALLS_PER_ROUND as f64
+    }
+    let (mut ta, mut tb, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    for round in 0..ROUNDS {
+        let (x, y) = if round % 2 == 0 {
+            let x = time(a);
+            (x, time(b))
+        } else {
+            let y = time(b);
+            (time(a), y)
+        };
+        ta.push(x);
+        tb.push(y);
+        ratio.push(y / x);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    (median(&mut ta), median(&mut tb), median(&mut ratio))
+}
+
+fn bench_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    crit: &mut Criterion,
+    rows: &mut Vec<Row>,
+) {
+    assert!(NF * (NF + 2) + 2 <= OUT, "the output buffer is too small for NF = {NF}");
+    let data = inputs::<NQ, NU>();
+    let model = Model::<G, NQ, NU, NF>::with_defaults();
+    let p = model.params().as_slice().to_vec();
+    let mut ws = Workspace::<G, NQ, NU, NF>::new();
+    let mut work = G::Work::default();
+    let mut out = [0.0; OUT];
+    let (mut i, mut j) = (0, 0);
+
+    let static_c = G::function(FunctionId::StaticEstimate).eval;
+    compare(
+        crit,
+        rows,
+        format!("{}_static_estimate", G::NAME),
+        || {
+            i = (i + 1) % STATES;
+            let ins = [data.q[i].as_slice(), data.u[i].as_slice(), &p];
+            black_box(c_direct::<_, NF>(static_c, &mut work, black_box(&ins), &mut out));
+            black_box(out[0]);
+        },
+        || {
+            j = (j + 1) % STATES;
+            black_box(
+                estimator::static_estimate(&model, &mut ws, black_box(&data.q[j]), black_box(&data.u[j])).unwrap(),
+            );
+        },
+    );
+
+    let dynamic_c = G::function(FunctionId::DynamicEstimate).eval;
+    compare(
+        crit,
+        rows,
+        format!("{}_dynamic_estimate", G::NAME),
+        || {
+            i = (i + 1) % STATES;
+            let ins = [data.q[i].as_slice(), data.qd[i].as_slice(), data.qdd[i].as_slice(), data.u[i].as_slice(), &p];
+            black_box(c_direct::<_, NF>(dynamic_c, &mut work, black_box(&ins), &mut out));
+            black_box(out[0]);
+        },
+        || {
+            j = (j + 1) % STATES;
+            let (q, qd, qdd, u) = (&data.q[j], &data.qd[j], &data.qdd[j], &data.u[j]);
+            black_box(
+                estimator::dynamic_estimate(&model, &mut ws, black_box(q), black_box(qd), black_box(qdd), black_box(u))
+                    .unwrap(),
+            );
+        },
+    );
+
+    let mut estimator = DynamicEstimator::new(model);
+    let mut t = 0.0;
+    crit.bench_function(&format!("{}_dynamic_estimator_update", G::NAME), |b| {
+        b.iter(|| {
+            j = (j + 1) % STATES;
+            t += 1e-3;
+            black_box(
+                estimator
+                    .update(t, black_box(&data.q[j]), black_box(&data.qd[j]), black_box(&data.u[j]))
+                    .unwrap()
+                    .copied(),
+            )
+        })
+    });
+}
+
+fn main() {
+    let mut crit = Criterion::default().configure_from_args();
+    let mut rows = Vec::new();
+    macro_rules! bench {
+        ($name:ident, $ty:ty, $nq:literal, $nu:literal, $nf:literal) => {
+            bench_model::<$ty, $nq, $nu, $nf>(&mut crit, &mut rows);
+        };
+    }
+    estimator::for_each_model!(bench);
+    crit.final_summary();
+    println!("\ninterleaved, median of {ROUNDS} rounds x {CALLS_PER_ROUND} calls:");
+    println!("{:<28} {:>12} {:>12} {:>10}", "benchmark", "c_direct ns", "rust_api ns", "rust/c");
+    for r in rows {
+        println!("{:<28} {:>12.1} {:>12.1} {:>10.3}", r.name, r.c_ns, r.rust_ns, r.ratio);
+    }
+}

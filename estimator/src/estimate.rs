@@ -1,0 +1,151 @@
+//! The paper's contact-force estimates: f = pinv(J_EE^T) tau_ext.
+//!
+//! * static (paper eq. 3): all velocities and accelerations zero,
+//!   tau_ext = G(q) + K(q) - A(q) u;
+//! * dynamic (paper eq. 2): tau_ext = M qdd + C qd + D qd + G + K - A u.
+//!
+//! Both allocate nothing: inputs are checked, the generated code runs on
+//! stack buffers and the workspace's work arrays.
+
+use nalgebra::{SMatrix, SVector};
+
+use crate::pinv::{self, Estimate, Solved};
+use crate::spec::FunctionId;
+use crate::{validate, Error, GeneratedModel, Model, Parameters, Workspace};
+
+#[inline(always)]
+fn solve<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize, const I: usize>(
+    model: &Model<G, NQ, NU, NF>,
+    ws: &mut Workspace<G, NQ, NU, NF>,
+    id: FunctionId,
+    inputs: [&[f64]; I],
+) -> Result<Estimate<NF>, Error> {
+    let mut s = Solved::<NF> {
+        full_rank: SVector::zeros(),
+        gram_eigenvalues: [0.0; 2],
+        jtau: SVector::zeros(),
+        gram: SMatrix::zeros(),
+    };
+    ws.call(
+        id,
+        inputs,
+        [s.full_rank.as_mut_slice(), &mut s.gram_eigenvalues, s.jtau.as_mut_slice(), s.gram.as_mut_slice()],
+    )?;
+    pinv::estimate(id.signature().name, &s, model.pinv_rcond())
+}
+
+/// Static estimate (paper eq. 3): the end-effector force that balances
+/// gravity, the joint springs and the inputs at configuration q, ignoring
+/// every velocity and acceleration.
+///
+/// * `q`: generalised coordinates (dim NQ) [m, rad]
+/// * `u`: inputs (dim NU) [N]: rotor thrusts, then tendon tensions (>= 0)
+pub fn static_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    model: &Model<G, NQ, NU, NF>,
+    ws: &mut Workspace<G, NQ, NU, NF>,
+    q: &SVector<f64, NQ>,
+    u: &SVector<f64, NU>,
+) -> Result<Estimate<NF>, Error> {
+    validate::finite("q", q.as_slice())?;
+    validate::input::<G, NQ, NU, NF>(u.as_slice())?;
+    let p = model.params().as_slice();
+    solve(model, ws, FunctionId::StaticEstimate, [q.as_slice(), u.as_slice(), p])
+}
+
+/// Dynamic estimate (paper eq. 2) with the acceleration given.
+///
+/// * `q`: generalised coordinates (dim NQ) [m, rad]
+/// * `qd`: velocities (dim NQ) [m/s, rad/s]
+/// * `qdd`: accelerations (dim NQ) [m/s^2, rad/s^2]
+/// * `u`: inputs (dim NU) [N] acting at this instant
+pub fn dynamic_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    model: &Model<G, NQ, NU, NF>,
+    ws: &mut Workspace<G, NQ, NU, NF>,
+    q: &SVector<f64, NQ>,
+    qd: &SVector<f64, NQ>,
+    qdd: &SVector<f64, NQ>,
+    u: &SVector<f64, NU>,
+) -> Result<Estimate<NF>, Error> {
+    validate::finite("q", q.as_slice())?;
+    validate::finite("qd", qd.as_slice())?;
+    validate::finite("qdd", qdd.as_slice())?;
+    validate::input::<G, NQ, NU, NF>(u.as_slice())?;
+    let p = model.params().as_slice();
+    solve(model, ws, FunctionId::DynamicEstimate, [q.as_slice(), qd.as_slice(), qdd.as_slice(), u.as_slice(), p])
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Sample<const NQ: usize, const NU: usize> {
+    t: f64,
+    qd: SVector<f64, NQ>,
+    u: SVector<f64, NU>,
+}
+
+/// The paper's dynamic estimate from sampled states, with the acceleration
+/// taken by backward difference between consecutive samples.
+///
+/// Inputs follow the zero-order-hold convention of flight logs: the `u`
+/// passed with sample k is the input applied from t_k until t_{k+1}. The
+/// estimate at t_k therefore uses the acceleration of the last interval,
+/// (qd_k - qd_{k-1}) / (t_k - t_{k-1}), with the input that acted during
+/// it, u_{k-1}, evaluated at the state (q_k, qd_k) that closes it.
+#[derive(Clone, Debug)]
+pub struct DynamicEstimator<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
+    model: Model<G, NQ, NU, NF>,
+    ws: Workspace<G, NQ, NU, NF>,
+    previous: Option<Sample<NQ, NU>>,
+    estimate: Estimate<NF>,
+}
+
+impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> DynamicEstimator<G, NQ, NU, NF> {
+    pub fn new(model: Model<G, NQ, NU, NF>) -> Self {
+        Self {
+            model,
+            ws: Workspace::new(),
+            previous: None,
+            estimate: Estimate { force: SVector::zeros(), lambda_min: 0.0, rank: 0 },
+        }
+    }
+
+    pub fn model(&self) -> &Model<G, NQ, NU, NF> {
+        &self.model
+    }
+
+    /// Forgets the previous sample; the next update starts afresh.
+    pub fn reset(&mut self) {
+        self.previous = None;
+    }
+
+    /// Feeds sample k: time `t` [s], `q`, `qd` (dim NQ) and the input `u`
+    /// (dim NU) applied from `t` on. Returns `None` for the first sample
+    /// (no acceleration yet), else the estimate at `t`.
+    ///
+    /// Allocates nothing. On error the estimator is unchanged, so the next
+    /// valid sample continues from the last accepted one.
+    pub fn update(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+        u: &SVector<f64, NU>,
+    ) -> Result<Option<&Estimate<NF>>, Error> {
+        validate::finite("t", &[t])?;
+        validate::finite("q", q.as_slice())?;
+        validate::finite("qd", qd.as_slice())?;
+        validate::input::<G, NQ, NU, NF>(u.as_slice())?;
+        let sample = Sample { t, qd: *qd, u: *u };
+        let Some(previous) = self.previous else {
+            self.previous = Some(sample);
+            return Ok(None);
+        };
+        // Both times are finite (checked on entry), so dt is never NaN.
+        let dt = t - previous.t;
+        if dt <= 0.0 {
+            return Err(Error::TimeNotIncreasing { previous: previous.t, current: t });
+        }
+        let qdd = (qd - previous.qd) / dt;
+        self.estimate = dynamic_estimate(&self.model, &mut self.ws, q, qd, &qdd, &previous.u)?;
+        self.previous = Some(sample);
+        Ok(Some(&self.estimate))
+    }
+}

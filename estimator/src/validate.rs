@@ -1,0 +1,68 @@
+//! Input checks shared by every entry point.
+
+use crate::{Error, GeneratedModel, InputKind};
+
+// Inlined so the loop sees the constant length of the caller's vector and
+// unrolls into a few branch-free compares; only the error path, out of
+// line, looks for the index.
+#[inline(always)]
+pub(crate) fn finite(field: &'static str, values: &[f64]) -> Result<(), Error> {
+    let mut all_finite = true;
+    for v in values {
+        all_finite &= v.is_finite();
+    }
+    if all_finite {
+        Ok(())
+    } else {
+        Err(non_finite(field, values))
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn non_finite(field: &'static str, values: &[f64]) -> Error {
+    let index = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
+    Error::NonFinite { field, index, value: values[index] }
+}
+
+/// `u` must be finite and every tendon tension non-negative.
+#[inline(always)]
+pub(crate) fn input<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    u: &[f64],
+) -> Result<(), Error> {
+    finite("u", u)?;
+    for (index, (spec, &value)) in G::INPUTS.iter().zip(u).enumerate() {
+        if spec.kind == InputKind::Tension && value < 0.0 {
+            return Err(Error::NegativeTension { input: spec.name, index, value });
+        }
+    }
+    Ok(())
+}
+
+/// Results of generated code must be finite when the inputs were.
+#[inline(always)]
+pub(crate) fn result(function: &'static str, values: &[f64]) -> Result<(), Error> {
+    finite("result", values).map_err(|e| match e {
+        Error::NonFinite { index, .. } => Error::NonFiniteResult { function, index },
+        other => other,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finite_names_the_first_bad_element() {
+        assert_eq!(finite("q", &[0.0, 1.0, -2.0]), Ok(()));
+        let err = finite("q", &[0.0, f64::NAN, f64::INFINITY]).unwrap_err();
+        assert!(matches!(err, Error::NonFinite { field: "q", index: 1, .. }));
+        let err = finite("qd", &[0.0, 1.0, f64::NEG_INFINITY]).unwrap_err();
+        assert!(matches!(err, Error::NonFinite { field: "qd", index: 2, .. }));
+    }
+
+    #[test]
+    fn finite_accepts_extreme_finite_values() {
+        assert_eq!(finite("q", &[f64::MAX, -f64::MAX, f64::MIN_POSITIVE, 5e-324, -0.0]), Ok(()));
+    }
+}

@@ -1,0 +1,86 @@
+//! Every estimate path allocates nothing on the heap.
+//!
+//! Flight controllers run the estimator inside a control loop where an
+//! allocation is a latency spike or, on a microcontroller, impossible. A
+//! counting global allocator records every allocation made while the
+//! estimate paths run, for every generated model; a stray `Vec`, `format!`
+//! or boxed error anywhere on those paths makes the count non-zero.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use estimator::nalgebra::SVector;
+use estimator::{DynamicEstimator, GeneratedModel, Model, Workspace};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|a| a.set(a.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.with(Cell::get);
+    f();
+    ALLOCATIONS.with(Cell::get) - before
+}
+
+fn estimate_paths<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>() {
+    let model = Model::<G, NQ, NU, NF>::with_defaults();
+    let q = SVector::<f64, NQ>::from_fn(|i, _| 0.1 * i as f64);
+    let qd = SVector::<f64, NQ>::from_fn(|i, _| -0.05 * i as f64);
+    let u = SVector::<f64, NU>::from_element(1.0);
+    let mut bad = q;
+    bad[1] = f64::NAN;
+    // Construction is outside the measured region only because Model and
+    // Workspace are plain values; they do not allocate either.
+    let count = allocations_during(|| {
+        let mut ws = Workspace::<G, NQ, NU, NF>::new();
+        let mut estimator = DynamicEstimator::new(model);
+        for k in 0..100 {
+            let t = k as f64 * 1e-3;
+            let qdk = qd * (1.0 + t);
+            std::hint::black_box(estimator::static_estimate(&model, &mut ws, &q, &u).unwrap());
+            std::hint::black_box(estimator::dynamic_estimate(&model, &mut ws, &q, &qdk, &qd, &u).unwrap());
+            std::hint::black_box(estimator.update(t, &q, &qdk, &u).unwrap().copied());
+            std::hint::black_box(
+                estimator::compute_forward_dynamics(&model, &mut ws, &q, &qd, &u, &SVector::zeros()).unwrap(),
+            );
+            // the error paths must not allocate either
+            std::hint::black_box(estimator::static_estimate(&model, &mut ws, &bad, &u).unwrap_err());
+            std::hint::black_box(estimator.update(t, &q, &qdk, &u).unwrap_err());
+        }
+    });
+    assert_eq!(count, 0, "{}: the estimate paths allocated {count} times", G::NAME);
+}
+
+#[test]
+fn estimate_paths_allocate_nothing() {
+    macro_rules! check {
+        ($name:ident, $ty:ty, $nq:literal, $nu:literal, $nf:literal) => {
+            estimate_paths::<$ty, $nq, $nu, $nf>();
+        };
+    }
+    estimator::for_each_model!(check);
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    // Guards the guard: a counter that never counts would pass the test above.
+    let count = allocations_during(|| {
+        std::hint::black_box(vec![1.0_f64; 16]);
+    });
+    assert!(count >= 1);
+}
