@@ -3,6 +3,7 @@
 #
 #   make codegen           regenerate generated/ from codegen/models/*.toml
 #   make check-generated   fail if generated/ is stale (AM_OVERWRITE_GENERATED=1 rewrites it)
+#   make test              every test: the Rust workspace and the code generator
 
 PYTHON ?= python3
 VENV := codegen/.venv
@@ -10,13 +11,19 @@ VENV_PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 AMGEN := cd codegen && ../$(VENV_PY) -m amgen
 
-.PHONY: codegen check-generated venv clean-venv
+.PHONY: codegen check-generated test test-codegen venv clean-venv
 
 codegen: $(STAMP)
 	$(AMGEN) generate
 
 check-generated: $(STAMP)
 	$(AMGEN) check
+
+test: test-codegen
+	cargo test --workspace --release
+
+test-codegen: $(STAMP)
+	cd codegen && ../$(VENV_PY) -m unittest discover -s tests -t .
 
 venv: $(STAMP)
 

@@ -384,10 +384,10 @@ fn registry(models: &[ModelFiles]) -> String {
     let path = |m: &ModelFiles| {
         format!("$crate::{}::{}, {}, {}, {}", m.name, type_name(&m.name), dim(m, "nq"), dim(m, "nu"), dim(m, "nf"))
     };
-    writeln!(s, "/// Invokes `$callback!(name, Type, NQ, NU, NF)` once per generated model.").unwrap();
-    writeln!(s, "#[macro_export]\nmacro_rules! for_each_model {{\n    ($callback:ident) => {{").unwrap();
+    writeln!(s, "/// Invokes `$callback!(args..., name, Type, NQ, NU, NF)` once per generated model.").unwrap();
+    writeln!(s, "#[macro_export]\nmacro_rules! for_each_model {{\n    ($callback:ident $(, $arg:tt)*) => {{").unwrap();
     for m in models {
-        writeln!(s, "        $callback!({}, {});", m.name, path(m)).unwrap();
+        writeln!(s, "        $callback!($($arg,)* {}, {});", m.name, path(m)).unwrap();
     }
     writeln!(s, "    }};\n}}\n").unwrap();
     writeln!(s, "/// Calls the generic function `$f::<Type, NQ, NU, NF>(args)` for the model named by `$name`;")

@@ -1,0 +1,254 @@
+//! Adaptive integration of a [`Plant`] over one interval with contact
+//! events located on the penetration depth.
+//!
+//! Runge-Kutta from the `differential-equations` crate (Dormand-Prince 5(4),
+//! as the paper's ode45, or 8(5,3) for conservation tests). Each call
+//! integrates with the contact mode frozen; a custom output hook watches
+//! the plant's switching function after every accepted step (the crate's
+//! own event hook skips the first step of a solve, and a 1 ms control
+//! interval is often a single step) and, on a sign change, finds the
+//! crossing on the step's dense-output interpolant and stops there. The
+//! integration restarts from the event in the new mode, so a contact force
+//! never spans a step that it only partly belongs to.
+
+use std::cell::Cell;
+
+use differential_equations::interpolate::Interpolation;
+use differential_equations::methods::ExplicitRungeKutta;
+use differential_equations::ode::OrdinaryNumericalMethod;
+use differential_equations::prelude::*;
+use differential_equations::solout::Solout;
+use estimator::GeneratedModel;
+
+use crate::plant::{Plant, State};
+
+/// Integration method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Dormand-Prince 5(4), MATLAB's ode45.
+    Dopri5,
+    /// Dormand-Prince 8(5,3), for long conservation runs.
+    Dop853,
+}
+
+/// Method and tolerances of an [`Integrator`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    pub method: Method,
+    pub rtol: f64,
+    pub atol: f64,
+    /// Largest step [s]; infinite when the restarts bound the step anyway.
+    pub h_max: f64,
+}
+
+impl Settings {
+    /// The simulator's default: Dormand-Prince 5(4) with rtol 1e-9,
+    /// atol 1e-10 (positions in m and rad, rates per s). Tighter than
+    /// ode45's defaults (1e-3, 1e-6), because the finite-difference dynamic
+    /// estimate differentiates the simulated velocities: integration error
+    /// of 1e-6 m/s over a 1 ms sample would read as 1e-3 m/s^2 of
+    /// acceleration, i.e. about 0.5 mN on the base.
+    pub const SIMULATION: Settings = Settings { method: Method::Dopri5, rtol: 1e-9, atol: 1e-10, h_max: f64::INFINITY };
+}
+
+/// Work counts accumulated over all intervals.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    pub steps: usize,
+    pub rejected: usize,
+    pub rhs_evaluations: usize,
+    pub events: usize,
+}
+
+/// Why an integration failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum IntegrationError {
+    /// The model rejected a state (e.g. non-finite values after a blow-up).
+    Model(estimator::Error),
+    /// The solver gave up (step size underflow, too many steps).
+    Solver(String),
+    /// More contact events in one interval than a physical contact makes.
+    Chattering { t: f64, events: usize },
+}
+
+impl std::fmt::Display for IntegrationError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            IntegrationError::Model(e) => write!(f, "the model rejected a state: {e}"),
+            IntegrationError::Solver(s) => write!(f, "the ODE solver failed: {s}"),
+            IntegrationError::Chattering { t, events } => {
+                write!(f, "contact chattering at t = {t} s: {events} events in one interval")
+            }
+        }
+    }
+}
+
+impl std::error::Error for IntegrationError {}
+
+/// Contact events allowed in one interval before the run is declared chattering.
+const MAX_EVENTS_PER_INTERVAL: usize = 50;
+/// Width of the bracket that ends the event search [s].
+const EVENT_TIME_TOLERANCE: f64 = 1e-13;
+
+pub struct Integrator {
+    settings: Settings,
+    /// Last accepted step, the next solve's first try (0: let the solver choose).
+    h_next: Cell<f64>,
+    pub stats: Stats,
+}
+
+/// Output hook: keeps the last point and stops at the first crossing of the
+/// switching function from positive to non-positive.
+struct SwitchWatch<'p, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
+    plant: &'p Plant<'p, G, NQ, NU, NF>,
+    g_prev: Option<f64>,
+    h_last: &'p Cell<f64>,
+}
+
+impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> Solout<f64, State<NQ>>
+    for SwitchWatch<'_, G, NQ, NU, NF>
+{
+    fn solout<I>(
+        &mut self,
+        t_curr: f64,
+        t_prev: f64,
+        y_curr: &State<NQ>,
+        y_prev: &State<NQ>,
+        interpolator: &mut I,
+        solution: &mut Solution<f64, State<NQ>>,
+    ) -> ControlFlag<f64, State<NQ>>
+    where
+        I: Interpolation<f64, State<NQ>> + ?Sized,
+    {
+        let g_curr = self.plant.switching(y_curr);
+        let g_prev = *self.g_prev.get_or_insert_with(|| self.plant.switching(y_prev));
+        self.g_prev = Some(g_curr);
+        if t_curr > t_prev {
+            self.h_last.set(t_curr - t_prev);
+        }
+        if g_prev > 0.0 && g_curr <= 0.0 {
+            // Illinois (modified regula falsi) on the step's interpolant.
+            let (mut a, mut fa, mut b, mut fb) = (t_prev, g_prev, t_curr, g_curr);
+            let mut side = 0;
+            while b - a > EVENT_TIME_TOLERANCE {
+                let c = (a * fb - b * fa) / (fb - fa);
+                let c = if c.is_finite() && c > a && c < b { c } else { 0.5 * (a + b) };
+                let Ok(yc) = interpolator.interpolate(c) else { break };
+                let fc = self.plant.switching(&yc);
+                if fc > 0.0 {
+                    (a, fa) = (c, fc);
+                    if side == -1 {
+                        fb *= 0.5;
+                    }
+                    side = -1;
+                } else {
+                    (b, fb) = (c, fc);
+                    if side == 1 {
+                        fa *= 0.5;
+                    }
+                    side = 1;
+                }
+            }
+            // Stop on the far side of the crossing, where the new mode holds.
+            let y = interpolator.interpolate(b).unwrap_or(*y_curr);
+            solution.push(b, y);
+            return ControlFlag::Terminate;
+        }
+        solution.t.clear();
+        solution.y.clear();
+        solution.push(t_curr, *y_curr);
+        ControlFlag::Continue
+    }
+}
+
+impl Integrator {
+    pub fn new(settings: Settings) -> Self {
+        Self { settings, h_next: Cell::new(0.0), stats: Stats::default() }
+    }
+
+    /// Integrates `plant` from (t0, y0) to t1, restarting at every contact
+    /// event; returns the state at t1.
+    pub fn advance<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+        &mut self,
+        plant: &mut Plant<'_, G, NQ, NU, NF>,
+        t0: f64,
+        t1: f64,
+        y0: &State<NQ>,
+    ) -> Result<State<NQ>, IntegrationError> {
+        let (mut t, mut y) = (t0, *y0);
+        let mut events = 0;
+        while t < t1 {
+            let (t_end, y_end, interrupted) = self.solve_frozen(plant, t, t1, &y)?;
+            (t, y) = (t_end, y_end);
+            if !interrupted {
+                break;
+            }
+            events += 1;
+            self.stats.events += 1;
+            if events > MAX_EVENTS_PER_INTERVAL {
+                return Err(IntegrationError::Chattering { t, events });
+            }
+            plant.flip_mode_at_event(&y).map_err(IntegrationError::Model)?;
+        }
+        Ok(y)
+    }
+
+    fn solve_frozen<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+        &mut self,
+        plant: &Plant<'_, G, NQ, NU, NF>,
+        t0: f64,
+        t1: f64,
+        y0: &State<NQ>,
+    ) -> Result<(f64, State<NQ>, bool), IntegrationError> {
+        let s = self.settings;
+        let h0 = self.h_next.get().min(t1 - t0);
+        let watch = SwitchWatch { plant, g_prev: None, h_last: &self.h_next };
+        let result = match s.method {
+            Method::Dopri5 => run(
+                plant,
+                t0,
+                t1,
+                y0,
+                watch,
+                ExplicitRungeKutta::dopri5().rtol(s.rtol).atol(s.atol).h0(h0).h_max(s.h_max),
+            ),
+            Method::Dop853 => run(
+                plant,
+                t0,
+                t1,
+                y0,
+                watch,
+                ExplicitRungeKutta::dop853().rtol(s.rtol).atol(s.atol).h0(h0).h_max(s.h_max),
+            ),
+        };
+        if let Some(e) = plant.take_error() {
+            return Err(IntegrationError::Model(e));
+        }
+        let solution = result.map_err(|e| IntegrationError::Solver(format!("{e:?}")))?;
+        self.stats.steps += solution.steps.accepted;
+        self.stats.rejected += solution.steps.rejected;
+        self.stats.rhs_evaluations += solution.evals.function;
+        let (Some(&t), Some(y)) = (solution.t.last(), solution.y.last()) else {
+            return Err(IntegrationError::Solver("the solver returned no point".into()));
+        };
+        let interrupted = matches!(solution.status, Status::Interrupted);
+        // A solve that ends within rounding of t1 has reached it.
+        let t = if interrupted { t } else { t1 };
+        Ok((t, *y, interrupted))
+    }
+}
+
+fn run<G, M, const NQ: usize, const NU: usize, const NF: usize>(
+    plant: &Plant<'_, G, NQ, NU, NF>,
+    t0: f64,
+    t1: f64,
+    y0: &State<NQ>,
+    watch: SwitchWatch<'_, G, NQ, NU, NF>,
+    method: M,
+) -> Result<Solution<f64, State<NQ>>, differential_equations::error::Error<f64, State<NQ>>>
+where
+    G: GeneratedModel<NQ, NU, NF>,
+    M: OrdinaryNumericalMethod<f64, State<NQ>> + Interpolation<f64, State<NQ>>,
+{
+    IVP::ode(plant, t0, t1, *y0).method(method).solout(watch).solve()
+}

@@ -1,0 +1,168 @@
+//! The simulated aerial manipulator as an ODE: state [q, qd], constant
+//! input over an integration interval, contact with walls in a frozen mode.
+//!
+//! qdd = M^-1 (A u + J_EE^T f_contact - (C qd + D qd + G + K)), with M and
+//! the bias forces from the generated `dynamics` function (one call per
+//! right-hand side) and M solved by Cholesky.
+//!
+//! Contact is integrated mode by mode: while a mode is frozen, each wall is
+//! either in contact (force max(0, k delta - d <n, xd>) n) or not (no force),
+//! so the right-hand side has no jump inside an interval. The switching
+//! function tells the integrator when the frozen mode stops describing the
+//! state (onset: delta rises through 0; release: delta falls through 0).
+
+use std::cell::{Cell, RefCell};
+
+use differential_equations::ode::ODE;
+use estimator::nalgebra::{SMatrix, SVector};
+use estimator::{Error, GeneratedModel, Model, Workspace};
+
+use crate::contact::Wall;
+
+/// [q, qd] as the two columns of one matrix (dim NQ x 2).
+pub type State<const NQ: usize> = SMatrix<f64, NQ, 2>;
+
+pub fn state<const NQ: usize>(q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> State<NQ> {
+    let mut y = State::<NQ>::zeros();
+    y.set_column(0, q);
+    y.set_column(1, qd);
+    y
+}
+
+/// End-effector kinematics and contact at one state.
+#[derive(Clone, Copy, Debug)]
+pub struct EeState<const NF: usize> {
+    pub position: SVector<f64, NF>,
+    pub velocity: SVector<f64, NF>,
+    /// Total contact force on the end effector in the current mode.
+    pub force: SVector<f64, NF>,
+}
+
+pub struct Plant<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
+    model: &'a Model<G, NQ, NU, NF>,
+    ws: RefCell<Workspace<G, NQ, NU, NF>>,
+    walls: &'a [Wall<NF>],
+    /// Actual input held over the current interval.
+    pub u: SVector<f64, NU>,
+    /// Frozen contact mode, one flag per wall.
+    contact: Vec<bool>,
+    /// First error raised inside `diff`, which cannot return one.
+    error: Cell<Option<Error>>,
+}
+
+impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> Plant<'a, G, NQ, NU, NF> {
+    pub fn new(model: &'a Model<G, NQ, NU, NF>, walls: &'a [Wall<NF>]) -> Self {
+        Self {
+            model,
+            ws: RefCell::new(Workspace::new()),
+            walls,
+            u: SVector::zeros(),
+            contact: vec![false; walls.len()],
+            error: Cell::new(None),
+        }
+    }
+
+    pub fn model(&self) -> &'a Model<G, NQ, NU, NF> {
+        self.model
+    }
+
+    pub fn walls(&self) -> &'a [Wall<NF>] {
+        self.walls
+    }
+
+    pub fn contact_mode(&self) -> &[bool] {
+        &self.contact
+    }
+
+    /// Takes the error raised by a right-hand-side evaluation, if any.
+    pub fn take_error(&self) -> Option<Error> {
+        self.error.take()
+    }
+
+    fn ee(&self, y: &State<NQ>) -> Result<(SVector<f64, NF>, SVector<f64, NF>), Error> {
+        let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
+        let mut ws = self.ws.borrow_mut();
+        let x = estimator::compute_ee_position(self.model, &mut ws, &q)?;
+        let j = estimator::compute_ee_jacobian(self.model, &mut ws, &q)?;
+        Ok((x, j * qd))
+    }
+
+    fn ee_position(&self, y: &State<NQ>) -> Result<SVector<f64, NF>, Error> {
+        estimator::compute_ee_position(self.model, &mut self.ws.borrow_mut(), &y.column(0).into_owned())
+    }
+
+    /// Decides the contact mode from the state: a wall is in contact when
+    /// the end effector is inside it, or on it and moving in.
+    pub fn set_mode_from_state(&mut self, y: &State<NQ>) -> Result<(), Error> {
+        let (x, xd) = self.ee(y)?;
+        for (flag, wall) in self.contact.iter_mut().zip(self.walls) {
+            *flag = wall.in_contact(&x, &xd);
+        }
+        Ok(())
+    }
+
+    /// Flips the mode of the wall whose switching function is closest to
+    /// zero: the one whose crossing ended the last integration.
+    pub fn flip_mode_at_event(&mut self, y: &State<NQ>) -> Result<(), Error> {
+        let x = self.ee_position(y)?;
+        let closest = self
+            .walls
+            .iter()
+            .enumerate()
+            .min_by(|(_, a), (_, b)| a.penetration(&x).abs().total_cmp(&b.penetration(&x).abs()))
+            .map(|(i, _)| i);
+        if let Some(i) = closest {
+            self.contact[i] = !self.contact[i];
+        }
+        Ok(())
+    }
+
+    /// Positive while the frozen mode describes the state; crosses zero at
+    /// contact onset (free wall, delta rising through 0) or release (wall in
+    /// contact, delta falling through 0). +inf without walls.
+    pub fn switching(&self, y: &State<NQ>) -> f64 {
+        if self.walls.is_empty() {
+            return f64::INFINITY;
+        }
+        let Ok(x) = self.ee_position(y) else { return f64::NAN };
+        self.walls
+            .iter()
+            .zip(&self.contact)
+            .map(|(w, &c)| if c { w.penetration(&x) } else { -w.penetration(&x) })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Accelerations and end-effector state in the frozen mode.
+    pub fn accelerations(&self, y: &State<NQ>) -> Result<(SVector<f64, NQ>, EeState<NF>), Error> {
+        let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
+        let terms = estimator::compute_dynamics(self.model, &mut self.ws.borrow_mut(), &q, &qd, &self.u)?;
+        let mut force = SVector::<f64, NF>::zeros();
+        for (wall, &c) in self.walls.iter().zip(&self.contact) {
+            if c {
+                force += wall.force_in_contact(&terms.ee_position, &terms.ee_velocity);
+            }
+        }
+        let qdd = estimator::solve_accelerations(&terms, &force)?;
+        Ok((qdd, EeState { position: terms.ee_position, velocity: terms.ee_velocity, force }))
+    }
+}
+
+impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> ODE<f64, State<NQ>>
+    for Plant<'_, G, NQ, NU, NF>
+{
+    fn diff(&self, _t: f64, y: &State<NQ>, dydt: &mut State<NQ>) {
+        match self.accelerations(y) {
+            Ok((qdd, _)) => {
+                dydt.set_column(0, &y.column(1));
+                dydt.set_column(1, &qdd);
+            }
+            Err(e) => {
+                // NaN makes the step fail; the integrator reports the error.
+                if self.error.get().is_none() {
+                    self.error.set(Some(e));
+                }
+                dydt.fill(f64::NAN);
+            }
+        }
+    }
+}
