@@ -135,6 +135,30 @@ def _projected_newton_euler(mech: Mechanism, qdd: ca.SX) -> tuple[ca.SX, ca.SX]:
     return M, inertial
 
 
+def cholesky_solve(a: ca.SX, b: ca.SX) -> ca.SX:
+    """x = A^-1 b for symmetric positive definite A by Cholesky, unrolled.
+
+    Straight-line code (n^3/6 multiply-adds, n square roots), no pivoting
+    or branches: the simulator's forward dynamics solve M qdd = h. A matrix
+    that is not positive definite gives NaN, which the Rust side reports.
+    """
+    n = a.size1()
+    L = [[None] * n for _ in range(n)]
+    for j in range(n):
+        d = a[j, j] - sum(L[j][k] * L[j][k] for k in range(j))
+        L[j][j] = ca.sqrt(d)
+        inv = 1 / L[j][j]
+        for i in range(j + 1, n):
+            L[i][j] = (a[i, j] - sum(L[i][k] * L[j][k] for k in range(j))) * inv
+    y = [None] * n
+    for i in range(n):
+        y[i] = (b[i] - sum(L[i][k] * y[k] for k in range(i))) / L[i][i]
+    x = [None] * n
+    for i in reversed(range(n)):
+        x[i] = (y[i] - sum(L[k][i] * x[k] for k in range(i + 1, n))) / L[i][i]
+    return ca.vertcat(*x)
+
+
 def _adjugate_and_determinant(a: ca.SX) -> tuple[ca.SX, ca.SX]:
     """Adjugate and determinant of a 1x1, 2x2 or 3x3 matrix by cofactors."""
     n = a.size1()

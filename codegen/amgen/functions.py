@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from .dynamics import Terms, least_squares_force
+from .dynamics import Terms, cholesky_solve, least_squares_force
 from .kinematics import Mechanism
 from .parameters import ParameterVector
 
@@ -47,6 +47,9 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
     dynamic = zip(estimate_outputs, least_squares_force(t.J_EE, tau_dynamic))
     h = ca.mtimes(t.A, u) - t.coriolis_kane - ca.mtimes(t.D, qd) - t.G - t.K
 
+    f_ee = ca.SX.sym("f", mech.dim)
+    qdd_forward = cholesky_solve(t.M_kane, h + ca.mtimes(t.J_EE.T, f_ee))
+
     Q, QD, QDD, U, PP = ("q", q), ("qd", qd), ("qdd", qdd), ("u", u), ("p", P)
     return [
         # The Euler-Lagrange terms, one function each (inspection, am terms, verify).
@@ -68,6 +71,9 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
         # Forward dynamics pieces: M qdd = h + J_EE^T f (Kane's form).
         fn("dynamics", [Q, QD, U, PP], [("M", t.M_kane), ("h", h), ("x_EE", t.x_EE),
                                         ("xd_EE", ca.mtimes(t.J_EE, qd)), ("J_EE", t.J_EE)]),
+        # The simulator's right-hand side: qdd by Cholesky, and the EE state the contact needs.
+        fn("forward_dynamics", [Q, QD, U, ("f", f_ee), PP], [("qdd", qdd_forward)]),
+        fn("ee_state", [Q, QD, PP], [("x_EE", t.x_EE), ("xd_EE", ca.mtimes(t.J_EE, qd))]),
         # The paper's estimates: eq. 3 (static) and eq. 2 (dynamic, Kane's form).
         fn("static_estimate", [Q, U, PP], list(static)),
         fn("dynamic_estimate", [Q, QD, QDD, U, PP], list(dynamic)),

@@ -64,3 +64,25 @@ class SingularValues(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class CholeskySolve(unittest.TestCase):
+    def test_matches_numpy(self):
+        from amgen.dynamics import cholesky_solve
+
+        rng = np.random.default_rng(4)
+        for n in (1, 2, 5, 7):
+            A, b = ca.SX.sym("A", n, n), ca.SX.sym("b", n)
+            f = ca.Function("x", [A, b], [cholesky_solve(A, b)])
+            for _ in range(50):
+                R = rng.standard_normal((n, n))
+                spd = R @ R.T + n * np.eye(n)
+                v = rng.standard_normal(n)
+                np.testing.assert_allclose(np.array(f(spd, v)).ravel(), np.linalg.solve(spd, v), rtol=1e-10, atol=1e-12)
+
+    def test_not_positive_definite_gives_nan(self):
+        from amgen.dynamics import cholesky_solve
+
+        A, b = ca.SX.sym("A", 2, 2), ca.SX.sym("b", 2)
+        f = ca.Function("x", [A, b], [cholesky_solve(A, b)])
+        self.assertTrue(np.isnan(np.array(f(np.array([[1.0, 0.0], [0.0, -1.0]]), np.ones(2)))).any())

@@ -18,9 +18,6 @@ pub enum Error {
     UnknownParameter,
     /// The pseudo-inverse tolerance must be finite and in [0, 1).
     InvalidTolerance { value: f64 },
-    /// The mass matrix is not positive definite (Cholesky failed): the
-    /// parameters describe no physical body.
-    SingularMassMatrix,
     /// Generated code returned a non-zero status.
     GeneratedCode { function: &'static str, status: i32 },
     /// A buffer handed to a generated function has the wrong length.
@@ -50,9 +47,6 @@ impl fmt::Display for Error {
             Error::UnknownParameter => write!(f, "unknown parameter name"),
             Error::InvalidTolerance { value } => {
                 write!(f, "pseudo-inverse tolerance {value} must be finite and in [0, 1)")
-            }
-            Error::SingularMassMatrix => {
-                write!(f, "the mass matrix is not positive definite (check masses and inertias)")
             }
             Error::GeneratedCode { function, status } => {
                 write!(f, "generated function {function} returned status {status}")

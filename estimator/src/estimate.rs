@@ -74,6 +74,64 @@ pub fn dynamic_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU
     solve(model, ws, FunctionId::DynamicEstimate, [q.as_slice(), qd.as_slice(), qdd.as_slice(), u.as_slice(), p])
 }
 
+/// An estimator fed one sample at a time, as in a control loop or a log
+/// replay: time `t` [s], `q`, `qd` (dim NQ) and the input `u` (dim NU)
+/// applied from `t` until the next sample (zero-order hold).
+pub trait ForceEstimator<const NQ: usize, const NU: usize, const NF: usize> {
+    /// The method's name, as on the command line (`static`, `dynamic`).
+    fn name(&self) -> &'static str;
+
+    /// Feeds one sample; `None` while the estimator has too few samples.
+    /// Allocates nothing; on error the estimator is unchanged.
+    fn update(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+        u: &SVector<f64, NU>,
+    ) -> Result<Option<&Estimate<NF>>, Error>;
+
+    /// Forgets every sample seen.
+    fn reset(&mut self);
+}
+
+/// The static estimate (paper eq. 3) as a [`ForceEstimator`]: each sample
+/// on its own, with the input that sample applies.
+#[derive(Clone, Debug)]
+pub struct StaticEstimator<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
+    model: Model<G, NQ, NU, NF>,
+    ws: Workspace<G, NQ, NU, NF>,
+    estimate: Estimate<NF>,
+}
+
+impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> StaticEstimator<G, NQ, NU, NF> {
+    pub fn new(model: Model<G, NQ, NU, NF>) -> Self {
+        Self { model, ws: Workspace::new(), estimate: Estimate { force: SVector::zeros(), lambda_min: 0.0, rank: 0 } }
+    }
+}
+
+impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> ForceEstimator<NQ, NU, NF>
+    for StaticEstimator<G, NQ, NU, NF>
+{
+    fn name(&self) -> &'static str {
+        "static"
+    }
+
+    fn update(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        _qd: &SVector<f64, NQ>,
+        u: &SVector<f64, NU>,
+    ) -> Result<Option<&Estimate<NF>>, Error> {
+        validate::finite("t", &[t])?;
+        self.estimate = static_estimate(&self.model, &mut self.ws, q, u)?;
+        Ok(Some(&self.estimate))
+    }
+
+    fn reset(&mut self) {}
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Sample<const NQ: usize, const NU: usize> {
     t: f64,
@@ -95,6 +153,28 @@ pub struct DynamicEstimator<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, cons
     ws: Workspace<G, NQ, NU, NF>,
     previous: Option<Sample<NQ, NU>>,
     estimate: Estimate<NF>,
+}
+
+impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> ForceEstimator<NQ, NU, NF>
+    for DynamicEstimator<G, NQ, NU, NF>
+{
+    fn name(&self) -> &'static str {
+        "dynamic"
+    }
+
+    fn update(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+        u: &SVector<f64, NU>,
+    ) -> Result<Option<&Estimate<NF>>, Error> {
+        DynamicEstimator::update(self, t, q, qd, u)
+    }
+
+    fn reset(&mut self) {
+        DynamicEstimator::reset(self)
+    }
 }
 
 impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> DynamicEstimator<G, NQ, NU, NF> {

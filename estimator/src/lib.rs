@@ -30,16 +30,16 @@ mod terms;
 mod validate;
 
 pub use error::Error;
-pub use estimate::{dynamic_estimate, static_estimate, DynamicEstimator};
+pub use estimate::{dynamic_estimate, static_estimate, DynamicEstimator, ForceEstimator, StaticEstimator};
 pub use model::{
     Constraint, GeneratedModel, InputKind, InputSpec, Model, ParameterSpec, Parameters, Workspace, DEFAULT_PINV_RCOND,
 };
 pub use pinv::Estimate;
 pub use terms::{
     compute_coriolis, compute_coriolis_matrix, compute_damping_matrix, compute_dynamics, compute_ee_jacobian,
-    compute_ee_position, compute_forward_dynamics, compute_generalized_gravity, compute_gravity_potential,
-    compute_input_matrix, compute_kinetic_energy, compute_mass_matrix, compute_spring_forces, compute_spring_potential,
-    solve_accelerations, DynamicsTerms,
+    compute_ee_position, compute_ee_state, compute_forward_dynamics, compute_generalized_gravity,
+    compute_gravity_potential, compute_input_matrix, compute_kinetic_energy, compute_mass_matrix,
+    compute_spring_forces, compute_spring_potential, DynamicsTerms,
 };
 
 pub use nalgebra;

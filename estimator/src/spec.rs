@@ -51,12 +51,14 @@ pub enum FunctionId {
     Bodies,
     Actuators,
     Dynamics,
+    ForwardDynamics,
+    EeState,
     StaticEstimate,
     DynamicEstimate,
 }
 
 impl FunctionId {
-    pub const ALL: [FunctionId; 17] = [
+    pub const ALL: [FunctionId; 19] = [
         FunctionId::MassMatrix,
         FunctionId::CoriolisMatrix,
         FunctionId::CoriolisVector,
@@ -72,6 +74,8 @@ impl FunctionId {
         FunctionId::Bodies,
         FunctionId::Actuators,
         FunctionId::Dynamics,
+        FunctionId::ForwardDynamics,
+        FunctionId::EeState,
         FunctionId::StaticEstimate,
         FunctionId::DynamicEstimate,
     ];
@@ -94,7 +98,7 @@ const ESTIMATE: &[(&str, Size, Size)] = &[
     ("gram", Size::Nf, Size::Nf),
 ];
 
-pub const SIGNATURES: [Signature; 17] = [
+pub const SIGNATURES: [Signature; 19] = [
     Signature { name: "M", inputs: &[Q, P], outputs: &[("M", Size::Nq, Size::Nq)] },
     Signature { name: "C", inputs: &[Q, QD, P], outputs: &[("C", Size::Nq, Size::Nq)] },
     Signature { name: "coriolis", inputs: &[Q, QD, P], outputs: &[("coriolis", Size::Nq, Size::One)] },
@@ -136,6 +140,16 @@ pub const SIGNATURES: [Signature; 17] = [
             ("xd_EE", Size::Nf, Size::One),
             ("J_EE", Size::Nf, Size::Nq),
         ],
+    },
+    Signature {
+        name: "forward_dynamics",
+        inputs: &[Q, QD, U, ("f", Size::Nf, Size::One), P],
+        outputs: &[("qdd", Size::Nq, Size::One)],
+    },
+    Signature {
+        name: "ee_state",
+        inputs: &[Q, QD, P],
+        outputs: &[("x_EE", Size::Nf, Size::One), ("xd_EE", Size::Nf, Size::One)],
     },
     Signature { name: "static_estimate", inputs: &[Q, U, P], outputs: ESTIMATE },
     Signature { name: "dynamic_estimate", inputs: &[Q, QD, QDD, U, P], outputs: ESTIMATE },

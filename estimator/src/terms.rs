@@ -161,8 +161,9 @@ pub fn compute_dynamics<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU
     Ok(t)
 }
 
-/// Accelerations qdd = M^-1 (h + J_EE^T f) (dim NQ) under inputs u and an
-/// end-effector force f [N], by Cholesky factorisation of M.
+/// Accelerations qdd = M^-1 (h + J_EE^T f) (dim NQ) [m/s^2, rad/s^2]
+/// under inputs u and an end-effector force f [N], world frame. M is
+/// factorised by Cholesky inside the generated code.
 pub fn compute_forward_dynamics<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
     model: &Model<G, NQ, NU, NF>,
     ws: &mut Workspace<G, NQ, NU, NF>,
@@ -171,17 +172,30 @@ pub fn compute_forward_dynamics<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, 
     u: &SVector<f64, NU>,
     f: &SVector<f64, NF>,
 ) -> Result<SVector<f64, NQ>, Error> {
+    validate::finite("q", q.as_slice())?;
+    validate::finite("qd", qd.as_slice())?;
+    validate::input::<G, NQ, NU, NF>(u.as_slice())?;
     validate::finite("f", f.as_slice())?;
-    let t = compute_dynamics(model, ws, q, qd, u)?;
-    solve_accelerations(&t, f)
+    let inputs = [q.as_slice(), qd.as_slice(), u.as_slice(), f.as_slice(), model.params().as_slice()];
+    eval(ws, FunctionId::ForwardDynamics, inputs)
 }
 
-/// qdd from precomputed [`DynamicsTerms`] and an end-effector force f.
-pub fn solve_accelerations<const NQ: usize, const NF: usize>(
-    terms: &DynamicsTerms<NQ, NF>,
-    f: &SVector<f64, NF>,
-) -> Result<SVector<f64, NQ>, Error> {
-    let rhs = terms.bias + terms.ee_jacobian.transpose() * f;
-    let chol = nalgebra::Cholesky::new(terms.mass_matrix).ok_or(Error::SingularMassMatrix)?;
-    Ok(chol.solve(&rhs))
+/// End-effector position x_EE [m] and velocity xd_EE = J_EE qd [m/s] (dim NF each).
+pub fn compute_ee_state<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    model: &Model<G, NQ, NU, NF>,
+    ws: &mut Workspace<G, NQ, NU, NF>,
+    q: &SVector<f64, NQ>,
+    qd: &SVector<f64, NQ>,
+) -> Result<(SVector<f64, NF>, SVector<f64, NF>), Error> {
+    validate::finite("q", q.as_slice())?;
+    validate::finite("qd", qd.as_slice())?;
+    let (mut x, mut xd) = (SVector::<f64, NF>::zeros(), SVector::<f64, NF>::zeros());
+    ws.call(
+        FunctionId::EeState,
+        [q.as_slice(), qd.as_slice(), model.params().as_slice()],
+        [x.as_mut_slice(), xd.as_mut_slice()],
+    )?;
+    validate::result("ee_state", x.as_slice())?;
+    validate::result("ee_state", xd.as_slice())?;
+    Ok((x, xd))
 }

@@ -48,7 +48,7 @@ impl Settings {
     /// estimate differentiates the simulated velocities: integration error
     /// of 1e-6 m/s over a 1 ms sample would read as 1e-3 m/s^2 of
     /// acceleration, i.e. about 0.5 mN on the base.
-    pub const SIMULATION: Settings = Settings { method: Method::Dopri5, rtol: 1e-9, atol: 1e-10, h_max: f64::INFINITY };
+    pub const SIMULATION: Settings = Settings { method: Method::Dopri5, rtol: 1e-6, atol: 1e-8, h_max: f64::INFINITY };
 }
 
 /// Work counts accumulated over all intervals.
@@ -103,6 +103,9 @@ struct SwitchWatch<'p, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU:
     plant: &'p Plant<'p, G, NQ, NU, NF>,
     g_prev: Option<f64>,
     h_last: &'p Cell<f64>,
+    /// End of the interval: the step that lands on it is cut short and
+    /// says nothing about the step size the dynamics allow.
+    t_end: f64,
 }
 
 impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> Solout<f64, State<NQ>>
@@ -123,7 +126,7 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
         let g_curr = self.plant.switching(y_curr);
         let g_prev = *self.g_prev.get_or_insert_with(|| self.plant.switching(y_prev));
         self.g_prev = Some(g_curr);
-        if t_curr > t_prev {
+        if t_curr > t_prev && t_curr < self.t_end {
             self.h_last.set(t_curr - t_prev);
         }
         if g_prev > 0.0 && g_curr <= 0.0 {
@@ -188,7 +191,7 @@ impl Integrator {
             if events > MAX_EVENTS_PER_INTERVAL {
                 return Err(IntegrationError::Chattering { t, events });
             }
-            plant.flip_mode_at_event(&y).map_err(IntegrationError::Model)?;
+            plant.flip_mode_at_event(t, &y).map_err(IntegrationError::Model)?;
         }
         Ok(y)
     }
@@ -202,7 +205,7 @@ impl Integrator {
     ) -> Result<(f64, State<NQ>, bool), IntegrationError> {
         let s = self.settings;
         let h0 = self.h_next.get().min(t1 - t0);
-        let watch = SwitchWatch { plant, g_prev: None, h_last: &self.h_next };
+        let watch = SwitchWatch { plant, g_prev: None, h_last: &self.h_next, t_end: t1 };
         let result = match s.method {
             Method::Dopri5 => run(
                 plant,

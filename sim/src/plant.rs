@@ -1,9 +1,10 @@
 //! The simulated aerial manipulator as an ODE: state [q, qd], constant
 //! input over an integration interval, contact with walls in a frozen mode.
 //!
-//! qdd = M^-1 (A u + J_EE^T f_contact - (C qd + D qd + G + K)), with M and
-//! the bias forces from the generated `dynamics` function (one call per
-//! right-hand side) and M solved by Cholesky.
+//! qdd = M^-1 (A u + J_EE^T f_contact - (C qd + D qd + G + K)), from the
+//! generated `forward_dynamics` function (Kane's M and bias forces, M
+//! solved by an unrolled Cholesky factorisation, one call per right-hand
+//! side); the end-effector state for the contact force from `ee_state`.
 //!
 //! Contact is integrated mode by mode: while a mode is frozen, each wall is
 //! either in contact (force max(0, k delta - d <n, xd>) n) or not (no force),
@@ -38,14 +39,53 @@ pub struct EeState<const NF: usize> {
     pub force: SVector<f64, NF>,
 }
 
+/// The input acting over one interval: the commanded value, reached by
+/// the rotors through a first-order lag (time constant `lag`, 0 for none)
+/// from the value they had at the interval's start. Tendon tensions act
+/// at once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputHold<const NU: usize> {
+    pub t0: f64,
+    pub commanded: SVector<f64, NU>,
+    /// Actual input at t0.
+    pub start: SVector<f64, NU>,
+    pub lag: f64,
+    /// Which inputs lag (the rotor thrusts).
+    pub lagged: [bool; NU],
+}
+
+impl<const NU: usize> InputHold<NU> {
+    pub fn constant(u: SVector<f64, NU>) -> Self {
+        Self { t0: 0.0, commanded: u, start: u, lag: 0.0, lagged: [false; NU] }
+    }
+
+    /// Actual input at time t in [t0, next sample]: the exact solution of
+    /// lag * du/dt = commanded - u.
+    pub fn at(&self, t: f64) -> SVector<f64, NU> {
+        if self.lag <= 0.0 {
+            return self.commanded;
+        }
+        let decay = (-(t - self.t0) / self.lag).exp();
+        SVector::from_fn(|i, _| {
+            if self.lagged[i] {
+                self.commanded[i] + (self.start[i] - self.commanded[i]) * decay
+            } else {
+                self.commanded[i]
+            }
+        })
+    }
+}
+
 pub struct Plant<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
     model: &'a Model<G, NQ, NU, NF>,
     ws: RefCell<Workspace<G, NQ, NU, NF>>,
     walls: &'a [Wall<NF>],
-    /// Actual input held over the current interval.
-    pub u: SVector<f64, NU>,
+    /// The input over the current interval.
+    pub input: InputHold<NU>,
     /// Frozen contact mode, one flag per wall.
     contact: Vec<bool>,
+    /// Every mode switch: (time, wall, now in contact).
+    pub switches: Vec<(f64, usize, bool)>,
     /// First error raised inside `diff`, which cannot return one.
     error: Cell<Option<Error>>,
 }
@@ -56,8 +96,9 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
             model,
             ws: RefCell::new(Workspace::new()),
             walls,
-            u: SVector::zeros(),
+            input: InputHold::constant(SVector::zeros()),
             contact: vec![false; walls.len()],
+            switches: Vec::new(),
             error: Cell::new(None),
         }
     }
@@ -102,8 +143,8 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
     }
 
     /// Flips the mode of the wall whose switching function is closest to
-    /// zero: the one whose crossing ended the last integration.
-    pub fn flip_mode_at_event(&mut self, y: &State<NQ>) -> Result<(), Error> {
+    /// zero: the one whose crossing ended the last integration at time t.
+    pub fn flip_mode_at_event(&mut self, t: f64, y: &State<NQ>) -> Result<(), Error> {
         let x = self.ee_position(y)?;
         let closest = self
             .walls
@@ -113,6 +154,7 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
             .map(|(i, _)| i);
         if let Some(i) = closest {
             self.contact[i] = !self.contact[i];
+            self.switches.push((t, i, self.contact[i]));
         }
         Ok(())
     }
@@ -132,27 +174,34 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// Accelerations and end-effector state in the frozen mode.
-    pub fn accelerations(&self, y: &State<NQ>) -> Result<(SVector<f64, NQ>, EeState<NF>), Error> {
+    /// End-effector state and the contact force acting in the frozen mode.
+    pub fn ee_state(&self, y: &State<NQ>) -> Result<EeState<NF>, Error> {
         let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
-        let terms = estimator::compute_dynamics(self.model, &mut self.ws.borrow_mut(), &q, &qd, &self.u)?;
+        let (position, velocity) = estimator::compute_ee_state(self.model, &mut self.ws.borrow_mut(), &q, &qd)?;
         let mut force = SVector::<f64, NF>::zeros();
         for (wall, &c) in self.walls.iter().zip(&self.contact) {
             if c {
-                force += wall.force_in_contact(&terms.ee_position, &terms.ee_velocity);
+                force += wall.force_in_contact(&position, &velocity);
             }
         }
-        let qdd = estimator::solve_accelerations(&terms, &force)?;
-        Ok((qdd, EeState { position: terms.ee_position, velocity: terms.ee_velocity, force }))
+        Ok(EeState { position, velocity, force })
+    }
+
+    /// Accelerations at time t in the frozen mode: the right-hand side.
+    pub fn accelerations(&self, t: f64, y: &State<NQ>) -> Result<SVector<f64, NQ>, Error> {
+        // Without contact there is no force, and no need for the EE state.
+        let force = if self.contact.iter().any(|&c| c) { self.ee_state(y)?.force } else { SVector::zeros() };
+        let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
+        estimator::compute_forward_dynamics(self.model, &mut self.ws.borrow_mut(), &q, &qd, &self.input.at(t), &force)
     }
 }
 
 impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> ODE<f64, State<NQ>>
     for Plant<'_, G, NQ, NU, NF>
 {
-    fn diff(&self, _t: f64, y: &State<NQ>, dydt: &mut State<NQ>) {
-        match self.accelerations(y) {
-            Ok((qdd, _)) => {
+    fn diff(&self, t: f64, y: &State<NQ>, dydt: &mut State<NQ>) {
+        match self.accelerations(t, y) {
+            Ok(qdd) => {
                 dydt.set_column(0, &y.column(1));
                 dydt.set_column(1, &qdd);
             }

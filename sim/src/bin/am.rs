@@ -8,7 +8,8 @@ use std::process::ExitCode;
 
 use clap::{builder::PossibleValuesParser, Parser, Subcommand};
 use estimator::GeneratedModel;
-use sim::{terms, verify};
+use sim::methods::Method;
+use sim::{output, scenario, simulate, summary, terms, verify};
 
 #[derive(Parser)]
 #[command(name = "am", version, about = "End-effector contact-force estimation for aerial manipulators")]
@@ -39,6 +40,26 @@ enum Command {
         #[arg(long, value_parser = model_arg())]
         model: String,
     },
+    /// Replay a flight log (CSV) through an estimator.
+    Estimate {
+        #[arg(long, value_parser = model_arg())]
+        model: String,
+        #[arg(long, value_enum)]
+        method: Method,
+        /// Log with columns t, the coordinates, their rates and the inputs (by name); `-` for stdin.
+        #[arg(long)]
+        input: std::path::PathBuf,
+        /// Output CSV: t, the force components, sigma_min.
+        #[arg(long)]
+        out: std::path::PathBuf,
+    },
+    /// Simulate a scenario (built-in name such as `wall`, or a .toml file).
+    Sim {
+        scenario: String,
+        /// Directory for the log, figures and summary.
+        #[arg(long, default_value = "out")]
+        out: std::path::PathBuf,
+    },
 }
 
 fn verify_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
@@ -66,6 +87,57 @@ fn terms_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, 
     Ok(failed == 0)
 }
 
+fn sim_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    source: &scenario::Source,
+    file: scenario::ScenarioFile,
+    out: &std::path::Path,
+) -> Result<bool, String> {
+    let scenario = scenario::check::<G, NQ, NU, NF>(source, file)?;
+    let run = simulate::simulate(&scenario, &Method::ALL).map_err(|e| format!("{}: {e}", source.origin))?;
+    let summary = summary::summarize(&scenario.name, &run);
+    let written = output::write_all(&scenario, &run, &summary, out)?;
+    print!("{}", summary::table(&summary, &G::FORCE_AXES));
+    println!(
+        "integration: {} steps ({} rejected), {} right-hand sides, {} contact events",
+        run.stats.steps, run.stats.rejected, run.stats.rhs_evaluations, run.stats.events
+    );
+    println!("wrote {}", written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
+    Ok(true)
+}
+
+fn estimate_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    method: Method,
+    input: &std::path::Path,
+    out: &std::path::Path,
+) -> Result<bool, String> {
+    let origin = input.display().to_string();
+    let reader: Box<dyn std::io::Read> = if origin == "-" {
+        Box::new(io::stdin().lock())
+    } else {
+        Box::new(std::fs::File::open(input).map_err(|e| format!("{origin}: cannot open: {e}"))?)
+    };
+    let rows = match sim::replay::replay(
+        estimator::Model::<G, NQ, NU, NF>::with_defaults(),
+        method,
+        io::BufReader::new(reader),
+    ) {
+        Ok(rows) => rows,
+        Err(problems) => {
+            for p in &problems {
+                eprintln!("{origin}: {p}");
+            }
+            return Err(format!("{origin}: {} problem(s); {} was not written", problems.len(), out.display()));
+        }
+    };
+    sim::atomic::publish(out, |tmp| {
+        let file = std::fs::File::create(tmp)?;
+        sim::replay::write(&rows, &G::FORCE_AXES, io::BufWriter::new(file)).map_err(io::Error::other)
+    })
+    .map_err(|e: io::Error| format!("{}: {e}", out.display()))?;
+    eprintln!("{}: {} rows, {} estimate, written to {}", origin, rows.len(), method.name(), out.display());
+    Ok(true)
+}
+
 fn unknown(model: &str) -> String {
     format!("unknown model {model:?} (generated models: {})", estimator::MODEL_NAMES.join(", "))
 }
@@ -85,6 +157,17 @@ fn run(cli: Cli) -> Result<bool, String> {
         }
         Command::Terms { model } => {
             estimator::with_model!(model.as_str(), terms_model()).ok_or_else(|| unknown(&model))?
+        }
+        Command::Estimate { model, method, input, out } => {
+            estimator::with_model!(model.as_str(), estimate_model(method, &input, &out))
+                .ok_or_else(|| unknown(&model))?
+        }
+        Command::Sim { scenario, out } => {
+            let source = scenario::Source::load(&scenario)?;
+            let file = source.parse()?;
+            let model = file.model.clone();
+            estimator::with_model!(model.as_str(), sim_model(&source, file, &out))
+                .ok_or_else(|| format!("{}: model: {}", source.origin, unknown(&model)))?
         }
     }
 }

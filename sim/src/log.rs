@@ -1,0 +1,104 @@
+//! The simulator's CSV log. Column names come from the model's manifest,
+//! so the same code serves every model; they follow the convention
+//! `am estimate` reads (a row's inputs act from that row's t on).
+//!
+//! Columns: `t`; the true state (`x, y, theta, q1.. , xd, yd, thetad, q1d..`);
+//! the state the estimators saw (`<name>_measured`); the commanded inputs
+//! (`u1, u2, tau_t1, tau_t2`) and those the rotors produced
+//! (`<name>_actual`); the true contact force (`fx_true, fy_true`); every
+//! estimate (`fx_static, fy_static, fx_dynamic, ...`, NaN while a method
+//! warms up); the end effector (`x_ee, y_ee, xd_ee, yd_ee`); the deepest
+//! `penetration` over all walls [m]; and `sigma_min`, the smallest singular
+//! value of J_EE^T at the measured configuration.
+
+use std::io::Write;
+
+use estimator::GeneratedModel;
+
+use crate::simulate::Run;
+
+/// Name of the velocity column of coordinate `name` (`x` -> `xd`).
+pub fn rate_column(name: &str) -> String {
+    format!("{name}d")
+}
+
+/// Spatial axis names from the force axes (`fx` -> `x`).
+pub fn axes<const NF: usize>(force_axes: &[&str; NF]) -> Vec<String> {
+    force_axes.iter().map(|a| a.trim_start_matches('f').to_string()).collect()
+}
+
+pub fn header<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    run: &Run<NQ, NU, NF>,
+) -> Vec<String> {
+    let q: Vec<String> = G::COORDINATES.iter().map(|c| c.to_string()).collect();
+    let qd: Vec<String> = G::COORDINATES.iter().map(|c| rate_column(c)).collect();
+    let u: Vec<String> = G::INPUTS.iter().map(|i| i.name.to_string()).collect();
+    let axes = axes(&G::FORCE_AXES);
+    let mut h = vec!["t".to_string()];
+    h.extend(q.iter().cloned());
+    h.extend(qd.iter().cloned());
+    h.extend(q.iter().chain(&qd).map(|c| format!("{c}_measured")));
+    h.extend(u.iter().cloned());
+    h.extend(u.iter().map(|c| format!("{c}_actual")));
+    h.extend(G::FORCE_AXES.iter().map(|a| format!("{a}_true")));
+    for m in &run.methods {
+        h.extend(G::FORCE_AXES.iter().map(|a| format!("{a}_{}", m.name())));
+    }
+    h.extend(axes.iter().map(|a| format!("{a}_ee")));
+    h.extend(axes.iter().map(|a| format!("{}_ee", rate_column(a))));
+    h.push("penetration".into());
+    h.push("sigma_min".into());
+    h
+}
+
+/// Writes the whole run as CSV.
+pub fn write_csv<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    run: &Run<NQ, NU, NF>,
+    out: impl Write,
+) -> Result<(), csv::Error> {
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(header::<G, NQ, NU, NF>(run))?;
+    let mut row: Vec<f64> = Vec::new();
+    let mut field = ryu::Buffer::new();
+    for (k, s) in run.samples.iter().enumerate() {
+        row.clear();
+        row.push(s.t);
+        row.extend(s.q.iter().chain(&s.qd).chain(&s.q_measured).chain(&s.qd_measured));
+        row.extend(s.u_commanded.iter().chain(&s.u_actual).chain(&s.force));
+        let mut sigma_min = f64::NAN;
+        for column in &run.estimates {
+            match column[k] {
+                Some(e) => {
+                    row.extend(e.force.iter());
+                    if sigma_min.is_nan() {
+                        sigma_min = e.sigma_min();
+                    }
+                }
+                None => row.extend(std::iter::repeat_n(f64::NAN, NF)),
+            }
+        }
+        row.extend(s.ee_position.iter().chain(&s.ee_velocity));
+        row.push(s.penetration);
+        row.push(sigma_min);
+        for v in &row {
+            w.write_field(format_f64(&mut field, *v))?;
+        }
+        w.write_record(std::iter::empty::<&[u8]>())?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Shortest representation that reads back to the same value (ryu); NaN and
+/// infinities as `NaN`, `inf`, `-inf`, which every CSV reader parses.
+pub fn format_f64(buf: &mut ryu::Buffer, v: f64) -> &str {
+    if v.is_finite() {
+        buf.format_finite(v)
+    } else if v.is_nan() {
+        "NaN"
+    } else if v > 0.0 {
+        "inf"
+    } else {
+        "-inf"
+    }
+}

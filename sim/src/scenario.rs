@@ -1,0 +1,326 @@
+//! Scenario files: what to simulate. TOML, read with serde, then checked
+//! against the model it names; every problem is reported with the file,
+//! the key and what is wrong, before anything runs or is written.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use estimator::nalgebra::SVector;
+use estimator::{GeneratedModel, InputKind, Model, Parameters};
+use serde::Deserialize;
+
+use crate::contact::Wall;
+use crate::controller::ControllerSettings;
+
+/// Scenarios shipped with the tool, by name (`am sim wall`).
+pub const BUILTIN: &[(&str, &str)] = &[("wall", include_str!("../../scenarios/wall.toml"))];
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    pub model: String,
+    #[serde(default)]
+    pub description: String,
+    /// Simulated time [s].
+    pub duration: f64,
+    /// Controller (and logging) rate [Hz].
+    pub control_rate: f64,
+    /// First-order time constant between commanded and actual thrust [s]; 0: none.
+    #[serde(default)]
+    pub rotor_lag: f64,
+    /// Seed of the sensor noise.
+    #[serde(default)]
+    pub seed: u64,
+    pub initial: InitialFile,
+    pub reference: ReferenceFile,
+    pub tendons: TendonsFile,
+    #[serde(default)]
+    pub walls: Vec<WallFile>,
+    #[serde(default)]
+    pub noise: NoiseFile,
+    #[serde(default)]
+    pub controller: ControllerSettings,
+    /// Model parameter overrides by name, for the simulated truth and the estimators alike.
+    #[serde(default)]
+    pub params: BTreeMap<String, f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialFile {
+    pub q: Vec<f64>,
+    pub qd: Option<Vec<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceFile {
+    /// Constant base position reference.
+    pub position: Option<Vec<f64>>,
+    /// Or timed waypoints: each holds from its time until the next.
+    pub waypoints: Option<Vec<WaypointFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointFile {
+    pub t: f64,
+    pub position: Vec<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TendonsFile {
+    /// Constant tendon tensions [N], one per tendon.
+    pub tension: Vec<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallFile {
+    /// Unit normal pointing into free space.
+    pub normal: Vec<f64>,
+    /// Plane offset p in <n, x> = p [m].
+    pub offset: f64,
+    pub stiffness: f64,
+    pub damping: f64,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseFile {
+    /// Standard deviation per coordinate of the measured q [m, rad].
+    pub q: Option<Vec<f64>>,
+    /// Standard deviation per coordinate of the measured qd [m/s, rad/s].
+    pub qd: Option<Vec<f64>>,
+}
+
+/// A checked scenario for model `G`.
+#[derive(Clone, Debug)]
+pub struct Scenario<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
+    pub name: String,
+    pub description: String,
+    pub duration: f64,
+    pub control_rate: f64,
+    pub rotor_lag: f64,
+    pub seed: u64,
+    pub q0: SVector<f64, NQ>,
+    pub qd0: SVector<f64, NQ>,
+    /// (start time, base position reference), sorted by time; the first starts at 0.
+    pub reference: Vec<(f64, SVector<f64, NF>)>,
+    /// Tension of every input that is a tendon, by input index (0 for thrusts).
+    pub tensions: SVector<f64, NU>,
+    pub walls: Vec<Wall<NF>>,
+    pub noise_q: SVector<f64, NQ>,
+    pub noise_qd: SVector<f64, NQ>,
+    pub controller: ControllerSettings,
+    pub model: Model<G, NQ, NU, NF>,
+}
+
+impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> Scenario<G, NQ, NU, NF> {
+    /// Number of control steps.
+    pub fn steps(&self) -> usize {
+        (self.duration * self.control_rate).round() as usize
+    }
+
+    /// Base position reference at time t.
+    pub fn reference_at(&self, t: f64) -> SVector<f64, NF> {
+        self.reference.iter().rev().find(|(start, _)| *start <= t).unwrap_or(&self.reference[0]).1
+    }
+}
+
+/// Where a scenario comes from: its name and text.
+pub struct Source {
+    pub name: String,
+    /// Shown in messages: the path, or `builtin:<name>`.
+    pub origin: String,
+    pub text: String,
+}
+
+impl Source {
+    /// A built-in name (`wall`) or a path to a TOML file.
+    pub fn load(spec: &str) -> Result<Source, String> {
+        if let Some((name, text)) = BUILTIN.iter().find(|(name, _)| *name == spec) {
+            return Ok(Source { name: name.to_string(), origin: format!("builtin:{name}"), text: text.to_string() });
+        }
+        let path = Path::new(spec);
+        if path.extension().is_none_or(|e| e != "toml") && !path.exists() {
+            let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+            return Err(format!(
+                "{spec}: no such built-in scenario (built in: {}) and no such .toml file",
+                names.join(", ")
+            ));
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{spec}: cannot read: {e}"))?;
+        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scenario".into());
+        Ok(Source { name, origin: spec.to_string(), text })
+    }
+
+    pub fn parse(&self) -> Result<ScenarioFile, String> {
+        toml::from_str(&self.text).map_err(|e| format!("{}: {}", self.origin, e.to_string().trim_end()))
+    }
+}
+
+struct Checker<'a> {
+    origin: &'a str,
+}
+
+impl Checker<'_> {
+    fn err(&self, key: &str, problem: impl std::fmt::Display) -> String {
+        format!("{}: {key}: {problem}", self.origin)
+    }
+
+    fn finite(&self, key: &str, v: f64) -> Result<f64, String> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("must be finite, got {v}")))
+        }
+    }
+
+    fn nonnegative(&self, key: &str, v: f64) -> Result<f64, String> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("must be finite and non-negative, got {v}")))
+        }
+    }
+
+    fn positive(&self, key: &str, v: f64) -> Result<f64, String> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("must be finite and positive, got {v}")))
+        }
+    }
+
+    fn vector<const N: usize>(&self, key: &str, v: &[f64], what: &str) -> Result<SVector<f64, N>, String> {
+        if v.len() != N {
+            return Err(self.err(key, format!("expected {N} values ({what}), got {}", v.len())));
+        }
+        for (i, x) in v.iter().enumerate() {
+            self.finite(&format!("{key}[{i}]"), *x)?;
+        }
+        Ok(SVector::from_column_slice(v))
+    }
+}
+
+/// Checks a parsed scenario against model `G`.
+pub fn check<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    source: &Source,
+    file: ScenarioFile,
+) -> Result<Scenario<G, NQ, NU, NF>, String> {
+    let c = Checker { origin: &source.origin };
+    let coords = G::COORDINATES.join(", ");
+    let duration = c.positive("duration", file.duration)?;
+    let control_rate = c.positive("control_rate", file.control_rate)?;
+    let steps = duration * control_rate;
+    if (steps - steps.round()).abs() > 1e-9 * steps.max(1.0) {
+        return Err(
+            c.err("duration", format!("{duration} s is not a whole number of control steps at {control_rate} Hz"))
+        );
+    }
+    let rotor_lag = c.nonnegative("rotor_lag", file.rotor_lag)?;
+    let q0 = c.vector::<NQ>("initial.q", &file.initial.q, &coords)?;
+    let qd0 = match &file.initial.qd {
+        Some(v) => c.vector::<NQ>("initial.qd", v, &coords)?,
+        None => SVector::zeros(),
+    };
+
+    let axes = G::FORCE_AXES.iter().map(|a| &a[1..]).collect::<Vec<_>>().join(", ");
+    let reference = match (&file.reference.position, &file.reference.waypoints) {
+        (Some(p), None) => vec![(0.0, c.vector::<NF>("reference.position", p, &axes)?)],
+        (None, Some(w)) if !w.is_empty() => {
+            let mut out = Vec::new();
+            for (i, wp) in w.iter().enumerate() {
+                let t = c.nonnegative(&format!("reference.waypoints[{i}].t"), wp.t)?;
+                if let Some((prev, _)) = out.last() {
+                    if t <= *prev {
+                        return Err(
+                            c.err(&format!("reference.waypoints[{i}].t"), format!("{t} s does not follow {prev} s"))
+                        );
+                    }
+                }
+                out.push((t, c.vector::<NF>(&format!("reference.waypoints[{i}].position"), &wp.position, &axes)?));
+            }
+            if out[0].0 > 0.0 {
+                return Err(c.err("reference.waypoints[0].t", "the first waypoint must start at t = 0"));
+            }
+            out
+        }
+        _ => return Err(c.err("reference", "give exactly one of `position` or a non-empty `waypoints`")),
+    };
+
+    let tendon_inputs: Vec<usize> = (0..NU).filter(|&i| G::INPUTS[i].kind == InputKind::Tension).collect();
+    let names: Vec<&str> = tendon_inputs.iter().map(|&i| G::INPUTS[i].name).collect();
+    if file.tendons.tension.len() != tendon_inputs.len() {
+        return Err(c.err(
+            "tendons.tension",
+            format!(
+                "expected {} values ({}), got {}",
+                tendon_inputs.len(),
+                names.join(", "),
+                file.tendons.tension.len()
+            ),
+        ));
+    }
+    let mut tensions = SVector::<f64, NU>::zeros();
+    for (k, (&i, &v)) in tendon_inputs.iter().zip(&file.tendons.tension).enumerate() {
+        tensions[i] = c.nonnegative(&format!("tendons.tension[{k}] ({})", names[k]), v)?;
+    }
+
+    let mut walls = Vec::new();
+    for (i, w) in file.walls.iter().enumerate() {
+        let key = format!("walls[{i}]");
+        let normal = c.vector::<NF>(&format!("{key}.normal"), &w.normal, &axes)?;
+        let norm = normal.norm();
+        if (norm - 1.0).abs() > 1e-9 {
+            return Err(c.err(&format!("{key}.normal"), format!("must be a unit vector, has norm {norm}")));
+        }
+        walls.push(Wall {
+            normal,
+            offset: c.finite(&format!("{key}.offset"), w.offset)?,
+            stiffness: c.nonnegative(&format!("{key}.stiffness"), w.stiffness)?,
+            damping: c.nonnegative(&format!("{key}.damping"), w.damping)?,
+        });
+    }
+
+    let noise = |key: &str, v: &Option<Vec<f64>>| -> Result<SVector<f64, NQ>, String> {
+        let Some(v) = v else { return Ok(SVector::zeros()) };
+        let s = c.vector::<NQ>(key, v, &coords)?;
+        for (i, x) in s.iter().enumerate() {
+            c.nonnegative(&format!("{key}[{i}]"), *x)?;
+        }
+        Ok(s)
+    };
+    let noise_q = noise("noise.q", &file.noise.q)?;
+    let noise_qd = noise("noise.qd", &file.noise.qd)?;
+    file.controller.check().map_err(|(key, problem)| c.err(&format!("controller.{key}"), problem))?;
+
+    let mut params = G::Params::default();
+    for (name, &value) in &file.params {
+        params.set(name, value).map_err(|_| {
+            let known: Vec<&str> = G::Params::specs().iter().map(|s| s.name).collect();
+            c.err(&format!("params.{name}"), format!("unknown parameter of {} (known: {})", G::NAME, known.join(", ")))
+        })?;
+    }
+    let model = Model::new(params).map_err(|e| c.err("params", e))?;
+
+    Ok(Scenario {
+        name: source.name.clone(),
+        description: file.description,
+        duration,
+        control_rate,
+        rotor_lag,
+        seed: file.seed,
+        q0,
+        qd0,
+        reference,
+        tensions,
+        walls,
+        noise_q,
+        noise_qd,
+        controller: file.controller,
+        model,
+    })
+}

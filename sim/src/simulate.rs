@@ -1,0 +1,158 @@
+//! One simulation run: the controller at its own rate with zero-order
+//! hold, the plant integrated between control instants (restarting at each
+//! and at every contact event), and every estimator fed what a flight
+//! controller would see: the sensed state (with the scenario's noise) and
+//! the commanded input.
+
+use std::time::{Duration, Instant};
+
+use estimator::nalgebra::SVector;
+use estimator::{Estimate, GeneratedModel, InputKind};
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::controller::{ControllerError, PlanarCascade};
+use crate::integrate::{IntegrationError, Integrator, Settings, Stats};
+use crate::methods::Method;
+use crate::plant::{state, InputHold, Plant};
+use crate::scenario::Scenario;
+
+/// Everything known at one control instant t_k.
+#[derive(Clone, Copy, Debug)]
+pub struct Sample<const NQ: usize, const NU: usize, const NF: usize> {
+    pub t: f64,
+    /// The simulated truth.
+    pub q: SVector<f64, NQ>,
+    pub qd: SVector<f64, NQ>,
+    /// What the sensors report: truth plus the scenario's noise.
+    pub q_measured: SVector<f64, NQ>,
+    pub qd_measured: SVector<f64, NQ>,
+    /// Input commanded at t_k and held until t_{k+1}.
+    pub u_commanded: SVector<f64, NU>,
+    /// Input the rotors actually produce at t_k (differs under rotor lag).
+    pub u_actual: SVector<f64, NU>,
+    /// True contact force on the end effector at t_k [N].
+    pub force: SVector<f64, NF>,
+    pub ee_position: SVector<f64, NF>,
+    pub ee_velocity: SVector<f64, NF>,
+    /// Deepest penetration over all walls [m] (negative: distance to the nearest); NaN without walls.
+    pub penetration: f64,
+}
+
+/// A finished run.
+pub struct Run<const NQ: usize, const NU: usize, const NF: usize> {
+    pub samples: Vec<Sample<NQ, NU, NF>>,
+    pub methods: Vec<Method>,
+    /// estimates[m][k]: method m at sample k (None while it warms up).
+    pub estimates: Vec<Vec<Option<Estimate<NF>>>>,
+    /// Contact mode switches located by the integrator: (time, wall, now in contact).
+    pub switches: Vec<(f64, usize, bool)>,
+    pub stats: Stats,
+    /// Wall-clock time of the run, logging excluded.
+    pub elapsed: Duration,
+}
+
+impl<const NQ: usize, const NU: usize, const NF: usize> Run<NQ, NU, NF> {
+    /// Time of the first contact onset, located by the integrator.
+    pub fn first_contact(&self) -> Option<f64> {
+        self.switches.iter().find(|(_, _, onset)| *onset).map(|(t, _, _)| *t)
+    }
+}
+
+#[derive(Debug)]
+pub enum SimError {
+    Controller(ControllerError),
+    Integration { t: f64, error: IntegrationError },
+    Estimator { method: &'static str, t: f64, error: estimator::Error },
+    Model(estimator::Error),
+}
+
+impl std::fmt::Display for SimError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SimError::Controller(e) => write!(f, "{e}"),
+            SimError::Integration { t, error } => write!(f, "integration failed after t = {t} s: {error}"),
+            SimError::Estimator { method, t, error } => write!(f, "{method} estimate failed at t = {t} s: {error}"),
+            SimError::Model(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for SimError {}
+
+pub fn simulate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    scenario: &Scenario<G, NQ, NU, NF>,
+    methods: &[Method],
+) -> Result<Run<NQ, NU, NF>, SimError> {
+    let started = Instant::now();
+    let model = scenario.model;
+    let mut controller =
+        PlanarCascade::new(model, scenario.controller.clone(), scenario.tensions, scenario.control_rate)
+            .map_err(SimError::Controller)?;
+    let mut plant = Plant::new(&model, &scenario.walls);
+    let mut integrator = Integrator::new(Settings::SIMULATION);
+    let mut estimators: Vec<_> = methods.iter().map(|m| m.build(model)).collect();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(scenario.seed);
+    let mut noise = |sigma: &SVector<f64, NQ>| {
+        SVector::<f64, NQ>::from_fn(|i, _| {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            sigma[i] * z
+        })
+    };
+    let lagged: [bool; NU] = std::array::from_fn(|i| G::INPUTS[i].kind == InputKind::Thrust);
+
+    let steps = scenario.steps();
+    let dt = 1.0 / scenario.control_rate;
+    let mut samples = Vec::with_capacity(steps + 1);
+    let mut estimates = vec![Vec::with_capacity(steps + 1); methods.len()];
+    let mut y = state(&scenario.q0, &scenario.qd0);
+    plant.set_mode_from_state(&y).map_err(SimError::Model)?;
+    let mut u_actual = None;
+    for k in 0..=steps {
+        let t = k as f64 * dt;
+        let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
+        let u_commanded = controller.update(&q, &qd, &scenario.reference_at(t)).map_err(SimError::Controller)?;
+        // The rotors start at the first command (spun up before t = 0).
+        let start = u_actual.unwrap_or(u_commanded);
+        plant.input = InputHold { t0: t, commanded: u_commanded, start, lag: scenario.rotor_lag, lagged };
+        let ee = plant.ee_state(&y).map_err(SimError::Model)?;
+        let q_measured = q + noise(&scenario.noise_q);
+        let qd_measured = qd + noise(&scenario.noise_qd);
+        for ((est, method), column) in estimators.iter_mut().zip(methods).zip(&mut estimates) {
+            let e = est.update(t, &q_measured, &qd_measured, &u_commanded).map_err(|error| SimError::Estimator {
+                method: method.name(),
+                t,
+                error,
+            })?;
+            column.push(e.copied());
+        }
+        let penetration = scenario.walls.iter().map(|w| w.penetration(&ee.position)).fold(f64::NAN, f64::max);
+        samples.push(Sample {
+            t,
+            q,
+            qd,
+            q_measured,
+            qd_measured,
+            u_commanded,
+            u_actual: start,
+            force: ee.force,
+            ee_position: ee.position,
+            ee_velocity: ee.velocity,
+            penetration,
+        });
+        if k == steps {
+            break;
+        }
+        let t_next = (k + 1) as f64 * dt;
+        y = integrator.advance(&mut plant, t, t_next, &y).map_err(|error| SimError::Integration { t, error })?;
+        u_actual = Some(plant.input.at(t_next));
+    }
+    Ok(Run {
+        samples,
+        methods: methods.to_vec(),
+        estimates,
+        switches: plant.switches.clone(),
+        stats: integrator.stats,
+        elapsed: started.elapsed(),
+    })
+}

@@ -1,0 +1,143 @@
+//! The figures of a run: first contact, steady contact force, and per
+//! method the steady-state error and the RMSE in three phases.
+//!
+//! Phases: free flight is [0, first contact), impact the first 0.5 s after
+//! first contact, steady contact the last 2 s of the run. The error of an
+//! estimate at one sample is the norm of (estimate - true force); RMSE is
+//! the root of its mean square over the phase's samples. The steady-state
+//! error is the norm of the difference between the mean estimate and the
+//! mean true force over the steady-contact phase.
+
+use estimator::nalgebra::SVector;
+use serde::Serialize;
+
+use crate::simulate::Run;
+
+/// Length of the impact phase after first contact [s].
+pub const IMPACT_WINDOW: f64 = 0.5;
+/// Length of the steady-contact phase at the end of the run [s].
+pub const STEADY_WINDOW: f64 = 2.0;
+
+/// A time window [start, end), or [start, end] when it closes the run.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Phase {
+    pub name: &'static str,
+    pub start: f64,
+    pub end: f64,
+    #[serde(skip)]
+    closed: bool,
+}
+
+impl Phase {
+    fn contains(&self, t: f64) -> bool {
+        t >= self.start && (t < self.end || (self.closed && t == self.end))
+    }
+}
+
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct MethodSummary {
+    pub method: &'static str,
+    /// |mean estimate - mean true force| over steady contact [N].
+    pub steady_error: f64,
+    /// The same, relative to |mean true force| [%].
+    pub steady_error_percent: f64,
+    /// RMSE per phase [N], in the order of `Summary::phases` (NaN for an empty phase).
+    pub rmse: Vec<f64>,
+    /// RMSE over the whole run [N].
+    pub rmse_total: f64,
+}
+
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Summary {
+    pub scenario: String,
+    pub first_contact: Option<f64>,
+    /// Mean true force over steady contact [N], per component.
+    pub steady_force: Vec<f64>,
+    pub phases: Vec<Phase>,
+    pub methods: Vec<MethodSummary>,
+    /// Simulated seconds per wall-clock second.
+    pub real_time_factor: f64,
+}
+
+pub fn summarize<const NQ: usize, const NU: usize, const NF: usize>(scenario: &str, run: &Run<NQ, NU, NF>) -> Summary {
+    let end = run.samples.last().map_or(0.0, |s| s.t);
+    let contact = run.first_contact();
+    let t_c = contact.unwrap_or(f64::INFINITY);
+    let phases = vec![
+        Phase { name: "free flight", start: 0.0, end: t_c.min(end), closed: contact.is_none() },
+        Phase { name: "impact", start: t_c, end: (t_c + IMPACT_WINDOW).min(end), closed: false },
+        Phase { name: "steady contact", start: (end - STEADY_WINDOW).max(0.0), end, closed: true },
+    ];
+    let steady = &phases[2];
+    let mean = |values: &mut dyn Iterator<Item = SVector<f64, NF>>| {
+        let (sum, n) = values.fold((SVector::<f64, NF>::zeros(), 0usize), |(s, n), v| (s + v, n + 1));
+        if n == 0 {
+            SVector::from_element(f64::NAN)
+        } else {
+            sum / n as f64
+        }
+    };
+    let steady_force = mean(&mut run.samples.iter().filter(|s| steady.contains(s.t)).map(|s| s.force));
+    let methods = run
+        .methods
+        .iter()
+        .zip(&run.estimates)
+        .map(|(method, column)| {
+            let pairs = || run.samples.iter().zip(column).filter_map(|(s, e)| e.map(|e| (s.t, e.force, s.force)));
+            let rmse_over = |keep: &dyn Fn(f64) -> bool| {
+                let (sum, n) = pairs()
+                    .filter(|(t, _, _)| keep(*t))
+                    .fold((0.0, 0usize), |(sum, n), (_, est, truth)| (sum + (est - truth).norm_squared(), n + 1));
+                if n == 0 {
+                    f64::NAN
+                } else {
+                    (sum / n as f64).sqrt()
+                }
+            };
+            let steady_estimate = mean(&mut pairs().filter(|(t, _, _)| steady.contains(*t)).map(|(_, e, _)| e));
+            let steady_error = (steady_estimate - steady_force).norm();
+            MethodSummary {
+                method: method.name(),
+                steady_error,
+                steady_error_percent: 100.0 * steady_error / steady_force.norm(),
+                rmse: phases.iter().map(|p| rmse_over(&|t| p.contains(t))).collect(),
+                rmse_total: rmse_over(&|_| true),
+            }
+        })
+        .collect();
+    Summary {
+        scenario: scenario.to_string(),
+        first_contact: contact,
+        steady_force: steady_force.iter().copied().collect(),
+        phases,
+        methods,
+        real_time_factor: end / run.elapsed.as_secs_f64(),
+    }
+}
+
+/// The summary table printed after a run.
+pub fn table(summary: &Summary, axes: &[&str]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    match summary.first_contact {
+        Some(t) => writeln!(s, "first contact: t = {t:.4} s").unwrap(),
+        None => writeln!(s, "no contact").unwrap(),
+    }
+    let parts: Vec<String> = axes.iter().zip(&summary.steady_force).map(|(a, v)| format!("{a} = {v:.4} N")).collect();
+    let norm = summary.steady_force.iter().map(|v| v * v).sum::<f64>().sqrt();
+    writeln!(s, "steady contact force (last {STEADY_WINDOW} s): {} (|f| = {norm:.4} N)", parts.join(", ")).unwrap();
+    write!(s, "{:<18} {:>16} {:>11}", "method", "steady error [N]", "[% of |f|]").unwrap();
+    for p in &summary.phases {
+        write!(s, " {:>22}", format!("RMSE {} [N]", p.name)).unwrap();
+    }
+    writeln!(s, " {:>16}", "RMSE all [N]").unwrap();
+    for m in &summary.methods {
+        write!(s, "{:<18} {:>16.3e} {:>11.3}", m.method, m.steady_error, m.steady_error_percent).unwrap();
+        for r in &m.rmse {
+            write!(s, " {r:>22.3e}").unwrap();
+        }
+        writeln!(s, " {:>16.3e}", m.rmse_total).unwrap();
+    }
+    writeln!(s, "real-time factor: {:.0}x", summary.real_time_factor).unwrap();
+    s
+}

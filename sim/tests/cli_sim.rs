@@ -1,0 +1,136 @@
+//! `am sim` and `am estimate` as a user calls them: what they write, and
+//! that bad input writes nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn am(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_am")).args(args).output().expect("am runs");
+    (out.status.code().unwrap_or(-1), String::from_utf8(out.stdout).unwrap(), String::from_utf8(out.stderr).unwrap())
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("am-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn sim_wall_writes_the_log_the_figure_and_the_summary() {
+    let dir = scratch("wall");
+    let out = dir.join("out");
+    let (code, stdout, stderr) = am(&["sim", "wall", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    for text in ["first contact: t = 2.44", "steady contact force", "static", "dynamic", "real-time factor"] {
+        assert!(stdout.contains(text), "missing {text:?} in\n{stdout}");
+    }
+    assert_eq!(names(&out), ["wall.csv", "wall.png", "wall.svg", "wall_summary.json"], "and no temporary file");
+    let png = std::fs::read(out.join("wall.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let svg = std::fs::read_to_string(out.join("wall.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("(c) fx over the run"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("wall_summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["scenario"], "wall");
+    assert_eq!(summary["methods"][1]["method"], "dynamic");
+
+    // The log replays through `am estimate`.
+    let forces = dir.join("forces.csv");
+    let (code, _, stderr) = am(&[
+        "estimate",
+        "--model",
+        "planar4",
+        "--method",
+        "dynamic",
+        "--input",
+        out.join("wall.csv").to_str().unwrap(),
+        "--out",
+        forces.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let text = std::fs::read_to_string(&forces).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t,fx,fy,sigma_min"));
+    assert_eq!(lines.next(), Some("0.0,NaN,NaN,NaN"), "no acceleration from a single sample");
+    assert_eq!(lines.count(), 10_000);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_bad_scenario_writes_nothing() {
+    let dir = scratch("bad");
+    let scenario = dir.join("broken.toml");
+    let text = include_str!("../../scenarios/wall.toml").replace("stiffness = 100.0", "stiffness = -100.0");
+    std::fs::write(&scenario, text).unwrap();
+    let out = dir.join("out");
+    let (code, _, stderr) = am(&["sim", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("broken.toml: walls[0].stiffness: must be finite and non-negative, got -100"), "{stderr}");
+    assert!(!out.exists(), "nothing is written");
+    let (code, _, stderr) = am(&["sim", "no_such_scenario"]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("built in: wall"), "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn estimate_rejects_a_malformed_log_and_leaves_no_output() {
+    let dir = scratch("log");
+    let cols = "t,x,y,theta,q1,q2,q3,q4,xd,yd,thetad,q1d,q2d,q3d,q4d,u1,u2,tau_t1,tau_t2";
+    let row = |t: &str, tau: &str| format!("{t},0,0,0,0,0,0,0,0,0,0,0,0,0,0,2.6,2.6,{tau},0");
+    let cases = [
+        (format!("{cols}\n{}\n", row("0", "1")).replace(",q3d", ",q3dot"), "missing column(s) q3d"),
+        (format!("{cols}\n{}\n{}\n", row("0", "1"), row("0.01", "x")), "line 3, column tau_t1: \"x\" is not a number"),
+        (format!("{cols}\n{}\n{}\n", row("0", "1"), row("0.01", "NaN")), "line 3, column tau_t1: NaN is not finite"),
+        (
+            format!("{cols}\n{}\n{}\n", row("0.01", "1"), row("0.01", "1")),
+            "line 3: t = 0.01 s does not follow t = 0.01 s",
+        ),
+        (format!("{cols}\n{}\n", row("0", "-2")), "line 2, column tau_t1: negative tendon tension -2 N"),
+    ];
+    for (i, (log, expected)) in cases.iter().enumerate() {
+        let input = dir.join(format!("log{i}.csv"));
+        std::fs::write(&input, log).unwrap();
+        let out = dir.join(format!("forces{i}.csv"));
+        let (code, _, stderr) = am(&[
+            "estimate",
+            "--model",
+            "planar4",
+            "--method",
+            "static",
+            "--input",
+            input.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_ne!(code, 0, "case {i}");
+        assert!(stderr.contains(expected), "case {i}: expected {expected:?} in {stderr}");
+        assert!(!out.exists(), "case {i}: no output file");
+    }
+    // Extra columns in any order are fine.
+    let input = dir.join("ok.csv");
+    std::fs::write(&input, format!("note,{cols}\nhover,{}\n", row("0", "1"))).unwrap();
+    let out = dir.join("ok_out.csv");
+    let (code, _, stderr) = am(&[
+        "estimate",
+        "--model",
+        "planar4",
+        "--method",
+        "static",
+        "--input",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
