@@ -56,6 +56,45 @@ fn dynamic_estimate_recovers_an_injected_force<
         .unwrap();
 }
 
+fn arm_only_and_weighted_estimates_recover_an_injected_force<
+    G: GeneratedModel<NQ, NU, NF>,
+    const NQ: usize,
+    const NU: usize,
+    const NF: usize,
+>() {
+    // Same construction; the arm's joint rows alone determine f wherever
+    // J_arm^T has full rank, and any positive weights give the same exact f.
+    let model = Model::<G, NQ, NU, NF>::with_defaults();
+    let strategy = (
+        configuration::<G, NQ, NU, NF>(),
+        rates::<NQ>(RATE_RANGE),
+        inputs::<G, NQ, NU, NF>(),
+        force::<NF>(FORCE_RANGE),
+        rates::<NQ>(1.0),
+    );
+    runner(256)
+        .run(&strategy, |(q, qd, u, f, w)| {
+            let mut ws = Workspace::new();
+            let qdd = estimator::compute_forward_dynamics(&model, &mut ws, &q, &qd, &u, &f).unwrap();
+            let scale = max_abs(f.as_slice()).max(1.0);
+            let e = estimator::arm_only_estimate(&model, &mut ws, &q, &qd, &qdd, &u).unwrap();
+            if e.rank == NF && e.sigma_min() > 1e-3 {
+                let err = max_abs((e.force - f).as_slice());
+                // Conditioning of the arm rows alone amplifies rounding by 1/sigma_min.
+                proptest::prop_assert!(
+                    err <= RECOVERY_TOLERANCE * scale / e.sigma_min().min(1.0),
+                    "arm-only error {err}"
+                );
+            }
+            let weights = w.map(|v| v.abs() + 0.1);
+            let e = estimator::weighted_estimate(&model, &mut ws, &q, &qd, &qdd, &u, &weights).unwrap();
+            let err = max_abs((e.force - f).as_slice());
+            proptest::prop_assert!(err <= RECOVERY_TOLERANCE * scale, "weighted error {err}");
+            Ok(())
+        })
+        .unwrap();
+}
+
 fn dynamic_estimate_of_free_motion_is_zero<
     G: GeneratedModel<NQ, NU, NF>,
     const NQ: usize,
@@ -183,6 +222,7 @@ fn static_estimate_is_exact_at_a_static_equilibrium<
 
 test_every_model!(
     dynamic_estimate_recovers_an_injected_force,
+    arm_only_and_weighted_estimates_recover_an_injected_force,
     dynamic_estimate_of_free_motion_is_zero,
     static_estimate_is_exact_at_a_static_equilibrium
 );

@@ -61,6 +61,8 @@ class Terms:
     M_kane: ca.SX  # M, projected Newton-Euler form
     inertial_kane: ca.SX  # M qdd + C qd, projected Newton-Euler form
     coriolis_kane: ca.SX  # C qd, projected Newton-Euler form
+    momentum_kane: ca.SX  # M qd as sum of J_c^T m v_c + J_w^T I w
+    dT_dq_kane: ca.SX  # dT/dq = C^T qd as sum of (dv_c/dq)^T m v_c + (dw/dq)^T I w
 
 
 def derive(mech: Mechanism, gravity: ca.SX) -> Terms:
@@ -103,10 +105,27 @@ def derive(mech: Mechanism, gravity: ca.SX) -> Terms:
     J_EE = ca.jacobian(x_EE, q)
     M_kane, inertial_kane = _projected_newton_euler(mech, qdd)
     coriolis_kane = ca.substitute(inertial_kane, qdd, ca.DM.zeros(n))
+    momentum_kane, dT_dq_kane = _body_momentum(mech)
 
     return Terms(q=q, qd=qd, qdd=qdd, u=u, T=T, V_gravity=V_gravity, V_spring=ca.SX(V_spring), M=M, C=C,
                  coriolis=coriolis, G=G, K=K, D=D, A=A, x_EE=x_EE, J_EE=J_EE, dT_dq=dT_dq,
-                 momentum=momentum, M_kane=M_kane, inertial_kane=inertial_kane, coriolis_kane=coriolis_kane)
+                 momentum=momentum, M_kane=M_kane, inertial_kane=inertial_kane, coriolis_kane=coriolis_kane,
+                 momentum_kane=momentum_kane, dT_dq_kane=dT_dq_kane)
+
+
+def _body_momentum(mech: Mechanism) -> tuple[ca.SX, ca.SX]:
+    """(dT/dqd, dT/dq) as sums over bodies of reverse-mode directional
+    derivatives of the body velocities; 245 instead of 280 instructions for
+    planar4's momentum, 428 instead of 456 together with beta."""
+    q, qd = mech.q, mech.qd
+    momentum = 0
+    dT_dq = 0
+    for body in mech.bodies:
+        v = ca.jtimes(body.com, q, qd)
+        spin = ca.mtimes(ca.SX(body.inertia), body.omega)
+        momentum += ca.jtimes(body.com, q, body.mass * v, True) + ca.jtimes(body.omega, qd, spin, True)
+        dT_dq += ca.jtimes(v, q, body.mass * v, True) + ca.jtimes(body.omega, q, spin, True)
+    return momentum, dT_dq
 
 
 def _cross(a: ca.SX, b: ca.SX) -> ca.SX:

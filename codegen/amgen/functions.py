@@ -50,6 +50,34 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
     f_ee = ca.SX.sym("f", mech.dim)
     qdd_forward = cholesky_solve(t.M_kane, h + ca.mtimes(t.J_EE.T, f_ee))
 
+    # Arm-only: the joint rows alone (base rows dropped, coupling kept), free of
+    # the thrust model. Weighted: every row, scaled by the square root of its weight.
+    nb = mech.base_coordinates
+    arm_only = zip(estimate_outputs, least_squares_force(t.J_EE[:, nb:], tau_dynamic[nb:]))
+    weights = ca.SX.sym("w", q.numel())
+    root = ca.sqrt(weights)
+    weighted = zip(estimate_outputs, least_squares_force(ca.mtimes(t.J_EE, ca.diag(root)), root * tau_dynamic))
+
+    # Generalised-momentum observer (De Luca and Mattone 2005): with
+    # p = M qd and beta = G + K + D qd - dT/dq (C^T qd = dT/dq for any C with
+    # Mdot = C + C^T), pdot = A u - beta + J_EE^T f. Over a sample interval
+    # the mean external generalised force is (p_k - p_{k-1}) / dt minus the
+    # mean of A u - beta (trapezoid, with the input held over the interval);
+    # the residual follows rdot = K_O (tau_ext - r) exactly for a tau_ext
+    # constant over the interval: r_k = a r_{k-1} + (1 - a) tau, a = exp(-K_O dt).
+    # The decay a comes in as an input: the Rust side computes the
+    # exponentials once per sample period, not on every update.
+    beta = t.G + t.K + ca.mtimes(t.D, qd) - t.dT_dq_kane
+    u_prev = ca.SX.sym("u_prev", u.numel())
+    dt = ca.SX.sym("dt")
+    decay = ca.SX.sym("decay", q.numel())
+    p_prev, drift_prev, r_prev = (ca.SX.sym(n, q.numel()) for n in ("p_prev", "drift_prev", "r_prev"))
+    drift = ca.mtimes(t.A, u) - beta
+    drift_end = ca.mtimes(t.A, u_prev) - beta
+    tau_ext = (t.momentum_kane - p_prev) / dt - 0.5 * (drift_prev + drift_end)
+    residual = decay * r_prev + (1 - decay) * tau_ext
+    observer = zip(estimate_outputs, least_squares_force(t.J_EE, residual))
+
     Q, QD, QDD, U, PP = ("q", q), ("qd", qd), ("qdd", qdd), ("u", u), ("p", P)
     return [
         # The Euler-Lagrange terms, one function each (inspection, am terms, verify).
@@ -77,4 +105,13 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
         # The paper's estimates: eq. 3 (static) and eq. 2 (dynamic, Kane's form).
         fn("static_estimate", [Q, U, PP], list(static)),
         fn("dynamic_estimate", [Q, QD, QDD, U, PP], list(dynamic)),
+        fn("arm_only_estimate", [Q, QD, QDD, U, PP], list(arm_only)),
+        fn("weighted_estimate", [Q, QD, QDD, U, ("w", weights), PP], list(weighted)),
+        # The momentum observer: its terms, its first sample, its update.
+        fn("momentum", [Q, QD, PP], [("momentum", t.momentum_kane)]),
+        fn("beta", [Q, QD, PP], [("beta", beta)]),
+        fn("momentum_state", [Q, QD, U, PP], [("momentum", t.momentum_kane), ("drift", drift)]),
+        fn("momentum_observer", [Q, QD, ("u_prev", u_prev), U, ("dt", dt), ("decay", decay), ("p_prev", p_prev),
+                                 ("drift_prev", drift_prev), ("r_prev", r_prev), PP],
+           list(observer) + [("r", residual), ("momentum", t.momentum_kane), ("drift", drift)]),
     ]

@@ -3,7 +3,8 @@
 //!
 //! `cargo bench -p estimator --bench estimate` runs criterion on every
 //! variant, then an interleaved harness that alternates blocks of direct-C
-//! and Rust-API calls and reports per-round medians and their ratio, which
+//! and Rust-API calls (and of the dynamic estimator's and the momentum
+//! observer's updates) and reports per-round medians and their ratio, which
 //! survives the load bursts of a shared machine better than two separate
 //! criterion means. Inputs are seeded random states, cycled so that no call
 //! sees the same state twice in a row.
@@ -15,7 +16,7 @@ use criterion::Criterion;
 use estimator::generated::WorkArrays;
 use estimator::nalgebra::SVector;
 use estimator::spec::FunctionId;
-use estimator::{DynamicEstimator, GeneratedModel, Model, Parameters, Workspace};
+use estimator::{DynamicEstimator, GeneratedModel, Model, MomentumObserver, Parameters, Workspace};
 use rand::{RngExt, SeedableRng};
 
 const STATES: usize = 64;
@@ -71,9 +72,10 @@ struct Row {
 
 /// Registers `c` and `rust` with criterion, then times them interleaved.
 fn compare(crit: &mut Criterion, rows: &mut Vec<Row>, name: String, mut c: impl FnMut(), mut rust: impl FnMut()) {
+    let labels = if name.contains("_vs_") { ("dynamic", "momentum") } else { ("c_direct", "rust_api") };
     let mut group = crit.benchmark_group(&name);
-    group.bench_function("c_direct", |b| b.iter(&mut c));
-    group.bench_function("rust_api", |b| b.iter(&mut rust));
+    group.bench_function(labels.0, |b| b.iter(&mut c));
+    group.bench_function(labels.1, |b| b.iter(&mut rust));
     group.finish();
     let (c_ns, rust_ns, ratio) = interleaved(&mut c, &mut rust);
     rows.push(Row { name, c_ns, rust_ns, ratio });
@@ -161,20 +163,37 @@ fn bench_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, 
         },
     );
 
-    let mut estimator = DynamicEstimator::new(model);
-    let mut t = 0.0;
-    crit.bench_function(&format!("{}_dynamic_estimator_update", G::NAME), |b| {
-        b.iter(|| {
-            j = (j + 1) % STATES;
-            t += 1e-3;
+    // The sample-by-sample estimators side by side: the finite-difference
+    // dynamic estimate and the momentum observer (both one generated call
+    // per sample). Interleaved timing gives their ratio.
+    let mut dynamic = DynamicEstimator::new(model);
+    let mut observer = MomentumObserver::new(model, 10.0).unwrap();
+    let (mut t1, mut t2) = (0.0, 0.0);
+    compare(
+        crit,
+        rows,
+        format!("{}_update_dynamic_vs_momentum", G::NAME),
+        || {
+            i = (i + 1) % STATES;
+            t1 += 1e-3;
             black_box(
-                estimator
-                    .update(t, black_box(&data.q[j]), black_box(&data.qd[j]), black_box(&data.u[j]))
+                dynamic
+                    .update(t1, black_box(&data.q[i]), black_box(&data.qd[i]), black_box(&data.u[i]))
                     .unwrap()
                     .copied(),
-            )
-        })
-    });
+            );
+        },
+        || {
+            j = (j + 1) % STATES;
+            t2 += 1e-3;
+            black_box(
+                observer
+                    .update(t2, black_box(&data.q[j]), black_box(&data.qd[j]), black_box(&data.u[j]))
+                    .unwrap()
+                    .copied(),
+            );
+        },
+    );
 }
 
 fn main() {
@@ -187,9 +206,10 @@ fn main() {
     }
     estimator::for_each_model!(bench);
     crit.final_summary();
-    println!("\ninterleaved, median of {ROUNDS} rounds x {CALLS_PER_ROUND} calls:");
-    println!("{:<28} {:>12} {:>12} {:>10}", "benchmark", "c_direct ns", "rust_api ns", "rust/c");
+    println!("\ninterleaved, median of {ROUNDS} rounds x {CALLS_PER_ROUND} calls; a/b: direct C / Rust API,");
+    println!("or for *_vs_momentum: DynamicEstimator::update / MomentumObserver::update");
+    println!("{:<36} {:>10} {:>10} {:>8}", "benchmark", "a ns", "b ns", "b/a");
     for r in rows {
-        println!("{:<28} {:>12.1} {:>12.1} {:>10.3}", r.name, r.c_ns, r.rust_ns, r.ratio);
+        println!("{:<36} {:>10.1} {:>10.1} {:>8.3}", r.name, r.c_ns, r.rust_ns, r.ratio);
     }
 }

@@ -10,6 +10,10 @@ pub enum Error {
     NonFinite { field: &'static str, index: usize, value: f64 },
     /// A tendon tension is negative: a tendon can only pull.
     NegativeTension { input: &'static str, index: usize, value: f64 },
+    /// A least-squares weight is negative.
+    NegativeWeight { index: usize, value: f64 },
+    /// A filter or observer bandwidth is not finite and positive [Hz].
+    InvalidBandwidth { index: usize, value: f64 },
     /// A sample's time is not after the previous one (dt <= 0).
     TimeNotIncreasing { previous: f64, current: f64 },
     /// A parameter violates its constraint (e.g. a mass that is not positive).
@@ -35,6 +39,10 @@ impl fmt::Display for Error {
             }
             Error::NegativeTension { input, index, value } => {
                 write!(f, "tendon tension {input} (u[{index}]) is {value} N: a tendon can only pull (tension >= 0)")
+            }
+            Error::NegativeWeight { index, value } => write!(f, "weight w[{index}] is {value}, expected >= 0"),
+            Error::InvalidBandwidth { index, value } => {
+                write!(f, "bandwidth[{index}] is {value} Hz, expected a finite positive number")
             }
             Error::TimeNotIncreasing { previous, current } => write!(
                 f,

@@ -9,6 +9,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use crate::filter::Decay;
 use crate::pinv::{self, Estimate, Solved};
 use crate::spec::FunctionId;
 use crate::{validate, Error, GeneratedModel, Model, Parameters, Workspace};
@@ -66,10 +67,7 @@ pub fn dynamic_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU
     qdd: &SVector<f64, NQ>,
     u: &SVector<f64, NU>,
 ) -> Result<Estimate<NF>, Error> {
-    validate::finite("q", q.as_slice())?;
-    validate::finite("qd", qd.as_slice())?;
-    validate::finite("qdd", qdd.as_slice())?;
-    validate::input::<G, NQ, NU, NF>(u.as_slice())?;
+    check_dynamic_inputs::<G, NQ, NU, NF>(q, qd, qdd, u)?;
     let p = model.params().as_slice();
     solve(model, ws, FunctionId::DynamicEstimate, [q.as_slice(), qd.as_slice(), qdd.as_slice(), u.as_slice(), p])
 }
@@ -132,6 +130,74 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
     fn reset(&mut self) {}
 }
 
+/// Arm-only estimate: the joint rows of paper eq. 2 alone (base rows
+/// dropped, inertial coupling to the base kept), so the thrust model plays
+/// no part. Rank-deficient when the arm cannot push in some direction
+/// (e.g. stretched straight); the pseudo-inverse then reports the rank.
+pub fn arm_only_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    model: &Model<G, NQ, NU, NF>,
+    ws: &mut Workspace<G, NQ, NU, NF>,
+    q: &SVector<f64, NQ>,
+    qd: &SVector<f64, NQ>,
+    qdd: &SVector<f64, NQ>,
+    u: &SVector<f64, NU>,
+) -> Result<Estimate<NF>, Error> {
+    check_dynamic_inputs::<G, NQ, NU, NF>(q, qd, qdd, u)?;
+    let p = model.params().as_slice();
+    solve(model, ws, FunctionId::ArmOnlyEstimate, [q.as_slice(), qd.as_slice(), qdd.as_slice(), u.as_slice(), p])
+}
+
+/// Weighted least squares over every row of paper eq. 2:
+/// f = argmin sum_i w_i (J_EE^T f - tau)_i^2, so rows in newtons and rows in
+/// newton-metres can be put on one scale. `w` (dim NQ): finite, >= 0.
+pub fn weighted_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    model: &Model<G, NQ, NU, NF>,
+    ws: &mut Workspace<G, NQ, NU, NF>,
+    q: &SVector<f64, NQ>,
+    qd: &SVector<f64, NQ>,
+    qdd: &SVector<f64, NQ>,
+    u: &SVector<f64, NU>,
+    w: &SVector<f64, NQ>,
+) -> Result<Estimate<NF>, Error> {
+    check_dynamic_inputs::<G, NQ, NU, NF>(q, qd, qdd, u)?;
+    check_weights(w)?;
+    let p = model.params().as_slice();
+    let inputs = [q.as_slice(), qd.as_slice(), qdd.as_slice(), u.as_slice(), w.as_slice(), p];
+    solve(model, ws, FunctionId::WeightedEstimate, inputs)
+}
+
+#[inline(always)]
+fn check_dynamic_inputs<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    q: &SVector<f64, NQ>,
+    qd: &SVector<f64, NQ>,
+    qdd: &SVector<f64, NQ>,
+    u: &SVector<f64, NU>,
+) -> Result<(), Error> {
+    validate::finite("q", q.as_slice())?;
+    validate::finite("qd", qd.as_slice())?;
+    validate::finite("qdd", qdd.as_slice())?;
+    validate::input::<G, NQ, NU, NF>(u.as_slice())
+}
+
+fn check_weights<const NQ: usize>(w: &SVector<f64, NQ>) -> Result<(), Error> {
+    validate::finite("w", w.as_slice())?;
+    match w.iter().position(|&v| v < 0.0) {
+        Some(index) => Err(Error::NegativeWeight { index, value: w[index] }),
+        None => Ok(()),
+    }
+}
+
+/// Which rows of paper eq. 2 a finite-difference estimator solves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rows<const NQ: usize> {
+    /// Every row (the paper's dynamic estimate).
+    All,
+    /// The arm's joint rows only.
+    ArmOnly,
+    /// Every row, weighted.
+    Weighted(SVector<f64, NQ>),
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Sample<const NQ: usize, const NU: usize> {
     t: f64,
@@ -151,6 +217,7 @@ struct Sample<const NQ: usize, const NU: usize> {
 pub struct DynamicEstimator<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
     model: Model<G, NQ, NU, NF>,
     ws: Workspace<G, NQ, NU, NF>,
+    rows: Rows<NQ>,
     previous: Option<Sample<NQ, NU>>,
     estimate: Estimate<NF>,
 }
@@ -159,7 +226,11 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
     for DynamicEstimator<G, NQ, NU, NF>
 {
     fn name(&self) -> &'static str {
-        "dynamic"
+        match self.rows {
+            Rows::All => "dynamic",
+            Rows::ArmOnly => "arm-only",
+            Rows::Weighted(_) => "weighted",
+        }
     }
 
     fn update(
@@ -178,13 +249,32 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
 }
 
 impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> DynamicEstimator<G, NQ, NU, NF> {
+    /// The paper's dynamic estimate (every row).
     pub fn new(model: Model<G, NQ, NU, NF>) -> Self {
-        Self {
+        Self::with_rows(model, Rows::All).expect("Rows::All needs no weights")
+    }
+
+    /// The arm-only estimate, with qdd by backward difference.
+    pub fn arm_only(model: Model<G, NQ, NU, NF>) -> Self {
+        Self::with_rows(model, Rows::ArmOnly).expect("Rows::ArmOnly needs no weights")
+    }
+
+    /// The weighted least-squares estimate, with qdd by backward difference.
+    pub fn weighted(model: Model<G, NQ, NU, NF>, w: SVector<f64, NQ>) -> Result<Self, Error> {
+        Self::with_rows(model, Rows::Weighted(w))
+    }
+
+    fn with_rows(model: Model<G, NQ, NU, NF>, rows: Rows<NQ>) -> Result<Self, Error> {
+        if let Rows::Weighted(w) = &rows {
+            check_weights(w)?;
+        }
+        Ok(Self {
             model,
             ws: Workspace::new(),
+            rows,
             previous: None,
             estimate: Estimate { force: SVector::zeros(), lambda_min: 0.0, rank: 0 },
-        }
+        })
     }
 
     pub fn model(&self) -> &Model<G, NQ, NU, NF> {
@@ -224,8 +314,82 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
             return Err(Error::TimeNotIncreasing { previous: previous.t, current: t });
         }
         let qdd = (qd - previous.qd) / dt;
-        self.estimate = dynamic_estimate(&self.model, &mut self.ws, q, qd, &qdd, &previous.u)?;
+        let (model, ws, u) = (&self.model, &mut self.ws, &previous.u);
+        self.estimate = match &self.rows {
+            Rows::All => dynamic_estimate(model, ws, q, qd, &qdd, u)?,
+            Rows::ArmOnly => arm_only_estimate(model, ws, q, qd, &qdd, u)?,
+            Rows::Weighted(w) => weighted_estimate(model, ws, q, qd, &qdd, u, w)?,
+        };
         self.previous = Some(sample);
         Ok(Some(&self.estimate))
+    }
+}
+
+/// The dynamic estimate through a first-order low-pass of the force, exact
+/// discretisation, the same corner frequency the momentum observer uses:
+/// the fair finite-difference baseline for it. Like the observer's
+/// residual, the filter starts from zero at the first sample.
+#[derive(Clone, Debug)]
+pub struct FilteredDynamicEstimator<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
+    inner: DynamicEstimator<G, NQ, NU, NF>,
+    decay: Decay<NF>,
+    /// Time and filtered estimate of the last sample (zero force at the first).
+    last: Option<(f64, Estimate<NF>)>,
+}
+
+impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>
+    FilteredDynamicEstimator<G, NQ, NU, NF>
+{
+    /// `bandwidth_hz`: corner frequency of the low-pass [Hz].
+    pub fn new(model: Model<G, NQ, NU, NF>, bandwidth_hz: f64) -> Result<Self, Error> {
+        Ok(Self { inner: DynamicEstimator::new(model), decay: Decay::new(&SVector::repeat(bandwidth_hz))?, last: None })
+    }
+
+    /// Feeds one sample as [`DynamicEstimator::update`]. Allocates nothing;
+    /// on error nothing changes.
+    pub fn update(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+        u: &SVector<f64, NU>,
+    ) -> Result<Option<&Estimate<NF>>, Error> {
+        let Some(raw) = self.inner.update(t, q, qd, u)?.copied() else {
+            // The first sample: no estimate yet; the filter starts at zero here.
+            self.last = Some((t, Estimate { force: SVector::zeros(), lambda_min: 0.0, rank: 0 }));
+            return Ok(None);
+        };
+        let (t_prev, prev) = self.last.expect("set at the first sample");
+        let a = *self.decay.at(t - t_prev);
+        let force = a.component_mul(&prev.force) + (SVector::repeat(1.0) - a).component_mul(&raw.force);
+        self.last = Some((t, Estimate { force, ..raw }));
+        Ok(self.last.as_ref().map(|(_, e)| e))
+    }
+
+    pub fn reset(&mut self) {
+        self.inner.reset();
+        self.last = None;
+    }
+}
+
+impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> ForceEstimator<NQ, NU, NF>
+    for FilteredDynamicEstimator<G, NQ, NU, NF>
+{
+    fn name(&self) -> &'static str {
+        "dynamic-filtered"
+    }
+
+    fn update(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+        u: &SVector<f64, NU>,
+    ) -> Result<Option<&Estimate<NF>>, Error> {
+        FilteredDynamicEstimator::update(self, t, q, qd, u)
+    }
+
+    fn reset(&mut self) {
+        FilteredDynamicEstimator::reset(self)
     }
 }

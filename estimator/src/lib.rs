@@ -22,23 +22,29 @@
 
 mod error;
 mod estimate;
+mod filter;
 pub mod generated;
 mod model;
+mod observer;
 mod pinv;
 pub mod spec;
 mod terms;
 mod validate;
 
 pub use error::Error;
-pub use estimate::{dynamic_estimate, static_estimate, DynamicEstimator, ForceEstimator, StaticEstimator};
+pub use estimate::{
+    arm_only_estimate, dynamic_estimate, static_estimate, weighted_estimate, DynamicEstimator,
+    FilteredDynamicEstimator, ForceEstimator, Rows, StaticEstimator,
+};
 pub use model::{
     Constraint, GeneratedModel, InputKind, InputSpec, Model, ParameterSpec, Parameters, Workspace, DEFAULT_PINV_RCOND,
 };
+pub use observer::MomentumObserver;
 pub use pinv::Estimate;
 pub use terms::{
-    compute_coriolis, compute_coriolis_matrix, compute_damping_matrix, compute_dynamics, compute_ee_jacobian,
-    compute_ee_position, compute_ee_state, compute_forward_dynamics, compute_generalized_gravity,
-    compute_gravity_potential, compute_input_matrix, compute_kinetic_energy, compute_mass_matrix,
+    compute_beta, compute_coriolis, compute_coriolis_matrix, compute_damping_matrix, compute_dynamics,
+    compute_ee_jacobian, compute_ee_position, compute_ee_state, compute_forward_dynamics, compute_generalized_gravity,
+    compute_gravity_potential, compute_input_matrix, compute_kinetic_energy, compute_mass_matrix, compute_momentum,
     compute_spring_forces, compute_spring_potential, DynamicsTerms,
 };
 

@@ -55,10 +55,16 @@ pub enum FunctionId {
     EeState,
     StaticEstimate,
     DynamicEstimate,
+    ArmOnlyEstimate,
+    WeightedEstimate,
+    Momentum,
+    Beta,
+    MomentumState,
+    MomentumObserver,
 }
 
 impl FunctionId {
-    pub const ALL: [FunctionId; 19] = [
+    pub const ALL: [FunctionId; 25] = [
         FunctionId::MassMatrix,
         FunctionId::CoriolisMatrix,
         FunctionId::CoriolisVector,
@@ -78,6 +84,12 @@ impl FunctionId {
         FunctionId::EeState,
         FunctionId::StaticEstimate,
         FunctionId::DynamicEstimate,
+        FunctionId::ArmOnlyEstimate,
+        FunctionId::WeightedEstimate,
+        FunctionId::Momentum,
+        FunctionId::Beta,
+        FunctionId::MomentumState,
+        FunctionId::MomentumObserver,
     ];
 
     pub const fn signature(self) -> &'static Signature {
@@ -98,7 +110,7 @@ const ESTIMATE: &[(&str, Size, Size)] = &[
     ("gram", Size::Nf, Size::Nf),
 ];
 
-pub const SIGNATURES: [Signature; 19] = [
+pub const SIGNATURES: [Signature; 25] = [
     Signature { name: "M", inputs: &[Q, P], outputs: &[("M", Size::Nq, Size::Nq)] },
     Signature { name: "C", inputs: &[Q, QD, P], outputs: &[("C", Size::Nq, Size::Nq)] },
     Signature { name: "coriolis", inputs: &[Q, QD, P], outputs: &[("coriolis", Size::Nq, Size::One)] },
@@ -153,9 +165,42 @@ pub const SIGNATURES: [Signature; 19] = [
     },
     Signature { name: "static_estimate", inputs: &[Q, U, P], outputs: ESTIMATE },
     Signature { name: "dynamic_estimate", inputs: &[Q, QD, QDD, U, P], outputs: ESTIMATE },
+    Signature { name: "arm_only_estimate", inputs: &[Q, QD, QDD, U, P], outputs: ESTIMATE },
+    Signature { name: "weighted_estimate", inputs: &[Q, QD, QDD, U, ("w", Size::Nq, Size::One), P], outputs: ESTIMATE },
+    Signature { name: "momentum", inputs: &[Q, QD, P], outputs: &[("momentum", Size::Nq, Size::One)] },
+    Signature { name: "beta", inputs: &[Q, QD, P], outputs: &[("beta", Size::Nq, Size::One)] },
+    Signature {
+        name: "momentum_state",
+        inputs: &[Q, QD, U, P],
+        outputs: &[("momentum", Size::Nq, Size::One), ("drift", Size::Nq, Size::One)],
+    },
+    Signature {
+        name: "momentum_observer",
+        inputs: &[
+            Q,
+            QD,
+            ("u_prev", Size::Nu, Size::One),
+            U,
+            ("dt", Size::One, Size::One),
+            ("decay", Size::Nq, Size::One),
+            ("p_prev", Size::Nq, Size::One),
+            ("drift_prev", Size::Nq, Size::One),
+            ("r_prev", Size::Nq, Size::One),
+            P,
+        ],
+        outputs: &[
+            ("f", Size::Nf, Size::One),
+            ("gram_eigenvalues", Size::Two, Size::One),
+            ("jtau", Size::Nf, Size::One),
+            ("gram", Size::Nf, Size::Nf),
+            ("r", Size::Nq, Size::One),
+            ("momentum", Size::Nq, Size::One),
+            ("drift", Size::Nq, Size::One),
+        ],
+    },
 ];
 
 /// Largest `sz_arg` / `sz_res` of any generated function the crate accepts;
 /// build.rs refuses a manifest that needs more.
-pub const MAX_ARGS: usize = 8;
+pub const MAX_ARGS: usize = 12;
 pub const MAX_RESULTS: usize = 8;

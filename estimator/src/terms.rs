@@ -77,6 +77,15 @@ term!(
     compute_spring_forces, Spring, (q) -> SVector<f64, NQ>
 );
 term!(
+    /// Generalised momentum p = M(q) qd (dim NQ) [N s, N m s].
+    compute_momentum, Momentum, (q, qd) -> SVector<f64, NQ>
+);
+term!(
+    /// beta(q, qd) = G + K + D qd - C^T qd (dim NQ) [N, N m], with
+    /// C^T qd = dT/dq: the momentum balance is pdot = A u - beta + J_EE^T f.
+    compute_beta, Beta, (q, qd) -> SVector<f64, NQ>
+);
+term!(
     /// Input matrix A(q) (dim NQ x NU): generalised force per unit thrust
     /// or tension, from the actuators' virtual work.
     compute_input_matrix, InputMatrix, (q) -> SMatrix<f64, NQ, NU>

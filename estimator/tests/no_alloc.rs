@@ -10,7 +10,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use estimator::nalgebra::SVector;
-use estimator::{DynamicEstimator, GeneratedModel, Model, Workspace};
+use estimator::{DynamicEstimator, FilteredDynamicEstimator, GeneratedModel, Model, MomentumObserver, Workspace};
 
 struct Counting;
 
@@ -49,12 +49,21 @@ fn estimate_paths<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usiz
     let count = allocations_during(|| {
         let mut ws = Workspace::<G, NQ, NU, NF>::new();
         let mut estimator = DynamicEstimator::new(model);
+        let mut arm_only = DynamicEstimator::arm_only(model);
+        let mut weighted = DynamicEstimator::weighted(model, SVector::repeat(2.0)).unwrap();
+        let mut observer = MomentumObserver::new(model, 5.0).unwrap();
+        let mut filtered = FilteredDynamicEstimator::new(model, 5.0).unwrap();
         for k in 0..100 {
             let t = k as f64 * 1e-3;
             let qdk = qd * (1.0 + t);
             std::hint::black_box(estimator::static_estimate(&model, &mut ws, &q, &u).unwrap());
             std::hint::black_box(estimator::dynamic_estimate(&model, &mut ws, &q, &qdk, &qd, &u).unwrap());
             std::hint::black_box(estimator.update(t, &q, &qdk, &u).unwrap().copied());
+            std::hint::black_box(arm_only.update(t, &q, &qdk, &u).unwrap().copied());
+            std::hint::black_box(weighted.update(t, &q, &qdk, &u).unwrap().copied());
+            std::hint::black_box(observer.update(t, &q, &qdk, &u).unwrap().copied());
+            std::hint::black_box(filtered.update(t, &q, &qdk, &u).unwrap().copied());
+            std::hint::black_box(observer.update(t, &q, &qdk, &u).unwrap_err());
             std::hint::black_box(
                 estimator::compute_forward_dynamics(&model, &mut ws, &q, &qd, &u, &SVector::zeros()).unwrap(),
             );

@@ -8,13 +8,12 @@ use std::time::Instant;
 
 use criterion::Criterion;
 use estimator::planar4::Planar4;
-use sim::methods::Method;
 use sim::scenario::{self, Source};
 
 const REPEATS: usize = 15;
 
 fn run_once(sc: &scenario::Scenario<Planar4, 7, 4, 2>) -> usize {
-    let run = sim::simulate::simulate(sc, &Method::ALL).expect("the wall scenario runs");
+    let run = sim::simulate::simulate_all(sc).expect("the wall scenario runs");
     let mut log = Vec::with_capacity(10 << 20);
     sim::log::write_csv::<Planar4, 7, 4, 2>(&run, &mut log).expect("CSV into memory");
     log.len()

@@ -16,6 +16,8 @@ pub mod primitives;
 pub mod replay;
 pub mod scenario;
 pub mod simulate;
+pub mod study;
+pub mod study_report;
 pub mod summary;
 pub mod terms;
 pub mod verify;

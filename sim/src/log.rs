@@ -7,7 +7,8 @@
 //! (`u1, u2, tau_t1, tau_t2`) and those the rotors produced
 //! (`<name>_actual`); the true contact force (`fx_true, fy_true`); every
 //! estimate (`fx_static, fy_static, fx_dynamic, ...`, NaN while a method
-//! warms up); the end effector (`x_ee, y_ee, xd_ee, yd_ee`); the deepest
+//! warms up; `fx_dynamic_filtered`, `fx_momentum`, `fx_arm_only`,
+//! `fx_weighted` likewise); the end effector (`x_ee, y_ee, xd_ee, yd_ee`); the deepest
 //! `penetration` over all walls [m]; and `sigma_min`, the smallest singular
 //! value of J_EE^T at the measured configuration.
 
@@ -41,8 +42,8 @@ pub fn header<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, c
     h.extend(u.iter().cloned());
     h.extend(u.iter().map(|c| format!("{c}_actual")));
     h.extend(G::FORCE_AXES.iter().map(|a| format!("{a}_true")));
-    for m in &run.methods {
-        h.extend(G::FORCE_AXES.iter().map(|a| format!("{a}_{}", m.name())));
+    for spec in &run.estimators {
+        h.extend(G::FORCE_AXES.iter().map(|a| format!("{a}_{}", spec.method.column())));
     }
     h.extend(axes.iter().map(|a| format!("{a}_ee")));
     h.extend(axes.iter().map(|a| format!("{}_ee", rate_column(a))));

@@ -52,27 +52,26 @@ pub struct InputHold<const NU: usize> {
     pub lag: f64,
     /// Which inputs lag (the rotor thrusts).
     pub lagged: [bool; NU],
+    /// What each input produces per unit commanded (thrust model errors); 1 when exact.
+    pub gain: SVector<f64, NU>,
 }
 
 impl<const NU: usize> InputHold<NU> {
     pub fn constant(u: SVector<f64, NU>) -> Self {
-        Self { t0: 0.0, commanded: u, start: u, lag: 0.0, lagged: [false; NU] }
+        Self { t0: 0.0, commanded: u, start: u, lag: 0.0, lagged: [false; NU], gain: SVector::repeat(1.0) }
     }
 
     /// Actual input at time t in [t0, next sample]: the exact solution of
-    /// lag * du/dt = commanded - u.
+    /// lag * du/dt = gain * commanded - u.
     pub fn at(&self, t: f64) -> SVector<f64, NU> {
+        let target = self.commanded.component_mul(&self.gain);
         if self.lag <= 0.0 {
-            return self.commanded;
+            return target;
         }
         let decay = (-(t - self.t0) / self.lag).exp();
-        SVector::from_fn(|i, _| {
-            if self.lagged[i] {
-                self.commanded[i] + (self.start[i] - self.commanded[i]) * decay
-            } else {
-                self.commanded[i]
-            }
-        })
+        SVector::from_fn(
+            |i, _| if self.lagged[i] { target[i] + (self.start[i] - target[i]) * decay } else { target[i] },
+        )
     }
 }
 
@@ -82,6 +81,9 @@ pub struct Plant<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: u
     walls: &'a [Wall<NF>],
     /// The input over the current interval.
     pub input: InputHold<NU>,
+    /// A force on the end effector besides the walls' [N], world frame:
+    /// a known disturbance for tests and scenarios.
+    pub external_force: SVector<f64, NF>,
     /// Frozen contact mode, one flag per wall.
     contact: Vec<bool>,
     /// Every mode switch: (time, wall, now in contact).
@@ -97,6 +99,7 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
             ws: RefCell::new(Workspace::new()),
             walls,
             input: InputHold::constant(SVector::zeros()),
+            external_force: SVector::zeros(),
             contact: vec![false; walls.len()],
             switches: Vec::new(),
             error: Cell::new(None),
@@ -189,8 +192,9 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
 
     /// Accelerations at time t in the frozen mode: the right-hand side.
     pub fn accelerations(&self, t: f64, y: &State<NQ>) -> Result<SVector<f64, NQ>, Error> {
-        // Without contact there is no force, and no need for the EE state.
-        let force = if self.contact.iter().any(|&c| c) { self.ee_state(y)?.force } else { SVector::zeros() };
+        // Without contact there is no wall force, and no need for the EE state.
+        let walls = if self.contact.iter().any(|&c| c) { self.ee_state(y)?.force } else { SVector::zeros() };
+        let force = walls + self.external_force;
         let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
         estimator::compute_forward_dynamics(self.model, &mut self.ws.borrow_mut(), &q, &qd, &self.input.at(t), &force)
     }

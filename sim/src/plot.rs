@@ -30,7 +30,7 @@ const ZOOM_AFTER: f64 = 0.04;
 /// Number of force arrows drawn along the contact.
 const ARROWS: usize = 12;
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular())
@@ -39,7 +39,7 @@ fn register_font() {
 }
 
 /// Colours of the true force and of each method's estimate.
-fn method_color(index: usize) -> RGBColor {
+pub(crate) fn method_color(index: usize) -> RGBColor {
     const PALETTE: [RGBColor; 6] = [
         RGBColor(230, 120, 20),  // orange
         RGBColor(30, 100, 200),  // blue
@@ -88,12 +88,12 @@ impl Figure {
             ee: run.samples.iter().map(|s| pair(&s.ee_position)).collect(),
             force: run.samples.iter().map(|s| pair(&s.force)).collect(),
             estimates: run
-                .methods
+                .estimators
                 .iter()
                 .zip(&run.estimates)
-                .map(|(m, column)| {
+                .map(|(spec, column)| {
                     let values = column.iter().map(|e| e.map_or((f64::NAN, f64::NAN), |e| pair(&e.force))).collect();
-                    (m.name().to_string(), values)
+                    (spec.method.name().to_string(), values)
                 })
                 .collect(),
             walls: walls
@@ -129,7 +129,7 @@ fn robust_range(values: &[f64]) -> (f64, f64) {
 
 type Area<'a, DB> = DrawingArea<DB, Shift>;
 
-fn style(size: u32) -> TextStyle<'static> {
+pub(crate) fn style(size: u32) -> TextStyle<'static> {
     (FONT, size).into_font().into()
 }
 
@@ -386,7 +386,12 @@ fn force_panel<DB: DrawingBackend>(
     }
     chart
         .configure_series_labels()
-        .position(if component == 0 { SeriesLabelPosition::UpperRight } else { SeriesLabelPosition::LowerRight })
+        // Where the data leave room: over the run fx ends negative and fy
+        // near zero; at impact the fx spike is on the left, going down.
+        .position(match (component == 0, robust) {
+            (true, true) | (false, false) => SeriesLabelPosition::UpperRight,
+            _ => SeriesLabelPosition::LowerRight,
+        })
         .label_font(style(LEGEND_SIZE))
         .legend_area_size(55)
         .background_style(WHITE.mix(0.85))

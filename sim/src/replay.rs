@@ -15,7 +15,7 @@ use estimator::nalgebra::SVector;
 use estimator::{GeneratedModel, InputKind, Model};
 
 use crate::log::rate_column;
-use crate::methods::Method;
+use crate::methods::{EstimatorSettings, Method};
 
 /// At most this many problems are listed before the replay stops.
 pub const MAX_REPORTED: usize = 20;
@@ -63,13 +63,14 @@ fn columns<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, cons
 pub fn replay<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
     model: Model<G, NQ, NU, NF>,
     method: Method,
+    settings: &EstimatorSettings<NQ>,
     input: impl Read,
 ) -> Result<Vec<Row<NF>>, Vec<String>> {
     // Not csv's own trimming: it drops the record positions the messages need.
     let mut reader = csv::ReaderBuilder::new().from_reader(input);
     let header = reader.headers().map_err(|e| vec![format!("cannot read the header: {e}")])?.clone();
     let cols = columns::<G, NQ, NU, NF>(&header).map_err(|e| vec![e])?;
-    let mut estimator = method.build(model);
+    let mut estimator = method.build(model, settings).map_err(|e| vec![format!("{}: {e}", method.name())])?;
     let mut rows = Vec::new();
     let mut problems = Vec::new();
     let mut previous_t: Option<f64> = None;

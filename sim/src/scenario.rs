@@ -11,6 +11,7 @@ use serde::Deserialize;
 
 use crate::contact::Wall;
 use crate::controller::ControllerSettings;
+use crate::methods::EstimatorSettings;
 
 /// Scenarios shipped with the tool, by name (`am sim wall`).
 pub const BUILTIN: &[(&str, &str)] = &[("wall", include_str!("../../scenarios/wall.toml"))];
@@ -40,6 +41,10 @@ pub struct ScenarioFile {
     pub noise: NoiseFile,
     #[serde(default)]
     pub controller: ControllerSettings,
+    #[serde(default)]
+    pub estimators: EstimatorsFile,
+    #[serde(default)]
+    pub model_error: ModelErrorFile,
     /// Model parameter overrides by name, for the simulated truth and the estimators alike.
     #[serde(default)]
     pub params: BTreeMap<String, f64>,
@@ -88,6 +93,31 @@ pub struct WallFile {
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
+pub struct EstimatorsFile {
+    /// Bandwidth of the momentum observer and the filtered dynamic estimate [Hz].
+    pub bandwidth: Option<f64>,
+    /// Row weights of the weighted estimate, one per coordinate.
+    pub weights: Option<Vec<f64>>,
+}
+
+/// Differences between the simulated truth and the model that the
+/// controller and the estimators use, relative (0.1 = 10 % more).
+#[derive(Debug, Default, Deserialize, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct ModelErrorFile {
+    /// Thrust the rotors produce per unit commanded.
+    #[serde(default)]
+    pub thrust: f64,
+    /// Every link's mass (and inertia).
+    #[serde(default)]
+    pub link_mass: f64,
+    /// The base's mass (and inertia).
+    #[serde(default)]
+    pub base_mass: f64,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct NoiseFile {
     /// Standard deviation per coordinate of the measured q [m, rad].
     pub q: Option<Vec<f64>>,
@@ -114,7 +144,12 @@ pub struct Scenario<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: us
     pub noise_q: SVector<f64, NQ>,
     pub noise_qd: SVector<f64, NQ>,
     pub controller: ControllerSettings,
+    pub estimators: EstimatorSettings<NQ>,
+    /// The model the controller and the estimators use.
     pub model: Model<G, NQ, NU, NF>,
+    /// The simulated truth: `model` with the scenario's model errors.
+    pub truth: Model<G, NQ, NU, NF>,
+    pub model_error: ModelErrorFile,
 }
 
 impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> Scenario<G, NQ, NU, NF> {
@@ -306,6 +341,30 @@ pub fn check<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, co
     }
     let model = Model::new(params).map_err(|e| c.err("params", e))?;
 
+    let bandwidth = match file.estimators.bandwidth {
+        Some(b) => c.positive("estimators.bandwidth", b)?,
+        None => crate::methods::DEFAULT_BANDWIDTH,
+    };
+    let weights = match &file.estimators.weights {
+        Some(w) => {
+            let w = c.vector::<NQ>("estimators.weights", w, &coords)?;
+            for (i, x) in w.iter().enumerate() {
+                c.nonnegative(&format!("estimators.weights[{i}]"), *x)?;
+            }
+            Some(w)
+        }
+        None => None,
+    };
+    let error = file.model_error;
+    for (key, v) in [("thrust", error.thrust), ("link_mass", error.link_mass), ("base_mass", error.base_mass)] {
+        if !(v.is_finite() && v > -1.0) {
+            return Err(
+                c.err(&format!("model_error.{key}"), format!("must be a finite relative error above -1, got {v}"))
+            );
+        }
+    }
+    let truth = perturbed(&model, &error).map_err(|e| c.err("model_error", e))?;
+
     Ok(Scenario {
         name: source.name.clone(),
         description: file.description,
@@ -321,6 +380,32 @@ pub fn check<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, co
         noise_q,
         noise_qd,
         controller: file.controller,
+        estimators: EstimatorSettings { bandwidth, weights },
         model,
+        truth,
+        model_error: error,
     })
+}
+
+/// The model with masses (and the matching inertias) scaled by the
+/// scenario's relative errors; the thrust error acts in the plant's input.
+pub fn perturbed<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    model: &Model<G, NQ, NU, NF>,
+    error: &ModelErrorFile,
+) -> Result<Model<G, NQ, NU, NF>, estimator::Error> {
+    let mut params = *model.params();
+    for (i, spec) in G::Params::specs().iter().enumerate() {
+        let is_link =
+            spec.name.starts_with("link") && (spec.name.ends_with("_mass") || spec.name.ends_with("_inertia"));
+        let is_base = spec.name == "base_mass" || spec.name == "base_inertia";
+        let factor = if is_link {
+            1.0 + error.link_mass
+        } else if is_base {
+            1.0 + error.base_mass
+        } else {
+            1.0
+        };
+        params.as_mut_slice()[i] *= factor;
+    }
+    Model::new(params)
 }

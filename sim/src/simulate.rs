@@ -13,7 +13,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::controller::{ControllerError, PlanarCascade};
 use crate::integrate::{IntegrationError, Integrator, Settings, Stats};
-use crate::methods::Method;
+use crate::methods::EstimatorSpec;
 use crate::plant::{state, InputHold, Plant};
 use crate::scenario::Scenario;
 
@@ -42,8 +42,8 @@ pub struct Sample<const NQ: usize, const NU: usize, const NF: usize> {
 /// A finished run.
 pub struct Run<const NQ: usize, const NU: usize, const NF: usize> {
     pub samples: Vec<Sample<NQ, NU, NF>>,
-    pub methods: Vec<Method>,
-    /// estimates[m][k]: method m at sample k (None while it warms up).
+    pub estimators: Vec<EstimatorSpec<NQ>>,
+    /// estimates[m][k]: estimator m at sample k (None while it warms up).
     pub estimates: Vec<Vec<Option<Estimate<NF>>>>,
     /// Contact mode switches located by the integrator: (time, wall, now in contact).
     pub switches: Vec<(f64, usize, bool)>,
@@ -80,18 +80,31 @@ impl std::fmt::Display for SimError {
 
 impl std::error::Error for SimError {}
 
+/// Runs every method with the scenario's estimator settings.
+pub fn simulate_all<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    scenario: &Scenario<G, NQ, NU, NF>,
+) -> Result<Run<NQ, NU, NF>, SimError> {
+    simulate(scenario, &EstimatorSpec::all(scenario.estimators))
+}
+
+/// Runs `scenario` with the given estimators.
 pub fn simulate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
     scenario: &Scenario<G, NQ, NU, NF>,
-    methods: &[Method],
+    estimators: &[EstimatorSpec<NQ>],
 ) -> Result<Run<NQ, NU, NF>, SimError> {
     let started = Instant::now();
+    // The controller and the estimators know the nominal model; the plant is the truth.
     let model = scenario.model;
     let mut controller =
         PlanarCascade::new(model, scenario.controller.clone(), scenario.tensions, scenario.control_rate)
             .map_err(SimError::Controller)?;
-    let mut plant = Plant::new(&model, &scenario.walls);
+    let mut plant = Plant::new(&scenario.truth, &scenario.walls);
     let mut integrator = Integrator::new(Settings::SIMULATION);
-    let mut estimators: Vec<_> = methods.iter().map(|m| m.build(model)).collect();
+    let specs = estimators;
+    let mut estimators = specs
+        .iter()
+        .map(|s| s.build(model).map_err(|error| SimError::Estimator { method: s.method.name(), t: 0.0, error }))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(scenario.seed);
     let mut noise = |sigma: &SVector<f64, NQ>| {
         SVector::<f64, NQ>::from_fn(|i, _| {
@@ -100,11 +113,12 @@ pub fn simulate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize,
         })
     };
     let lagged: [bool; NU] = std::array::from_fn(|i| G::INPUTS[i].kind == InputKind::Thrust);
+    let gain = SVector::<f64, NU>::from_fn(|i, _| if lagged[i] { 1.0 + scenario.model_error.thrust } else { 1.0 });
 
     let steps = scenario.steps();
     let dt = 1.0 / scenario.control_rate;
     let mut samples = Vec::with_capacity(steps + 1);
-    let mut estimates = vec![Vec::with_capacity(steps + 1); methods.len()];
+    let mut estimates = vec![Vec::with_capacity(steps + 1); specs.len()];
     let mut y = state(&scenario.q0, &scenario.qd0);
     plant.set_mode_from_state(&y).map_err(SimError::Model)?;
     let mut u_actual = None;
@@ -113,14 +127,14 @@ pub fn simulate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize,
         let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
         let u_commanded = controller.update(&q, &qd, &scenario.reference_at(t)).map_err(SimError::Controller)?;
         // The rotors start at the first command (spun up before t = 0).
-        let start = u_actual.unwrap_or(u_commanded);
-        plant.input = InputHold { t0: t, commanded: u_commanded, start, lag: scenario.rotor_lag, lagged };
+        let start = u_actual.unwrap_or(u_commanded.component_mul(&gain));
+        plant.input = InputHold { t0: t, commanded: u_commanded, start, lag: scenario.rotor_lag, lagged, gain };
         let ee = plant.ee_state(&y).map_err(SimError::Model)?;
         let q_measured = q + noise(&scenario.noise_q);
         let qd_measured = qd + noise(&scenario.noise_qd);
-        for ((est, method), column) in estimators.iter_mut().zip(methods).zip(&mut estimates) {
+        for ((est, spec), column) in estimators.iter_mut().zip(specs).zip(&mut estimates) {
             let e = est.update(t, &q_measured, &qd_measured, &u_commanded).map_err(|error| SimError::Estimator {
-                method: method.name(),
+                method: spec.method.name(),
                 t,
                 error,
             })?;
@@ -149,7 +163,7 @@ pub fn simulate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize,
     }
     Ok(Run {
         samples,
-        methods: methods.to_vec(),
+        estimators: specs.to_vec(),
         estimates,
         switches: plant.switches.clone(),
         stats: integrator.stats,

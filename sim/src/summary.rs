@@ -37,6 +37,13 @@ impl Phase {
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct MethodSummary {
     pub method: &'static str,
+    /// Observer or filter bandwidth [Hz], for the methods that have one.
+    pub bandwidth: Option<f64>,
+    /// Mean estimate minus mean true force over steady contact [N], per component.
+    pub steady_bias: Vec<f64>,
+    /// Time from first contact until the estimate first reaches 90 % of the
+    /// steady true force (projected on its direction) [s].
+    pub time_to_90: Option<f64>,
     /// |mean estimate - mean true force| over steady contact [N].
     pub steady_error: f64,
     /// The same, relative to |mean true force| [%].
@@ -79,10 +86,10 @@ pub fn summarize<const NQ: usize, const NU: usize, const NF: usize>(scenario: &s
     };
     let steady_force = mean(&mut run.samples.iter().filter(|s| steady.contains(s.t)).map(|s| s.force));
     let methods = run
-        .methods
+        .estimators
         .iter()
         .zip(&run.estimates)
-        .map(|(method, column)| {
+        .map(|(spec, column)| {
             let pairs = || run.samples.iter().zip(column).filter_map(|(s, e)| e.map(|e| (s.t, e.force, s.force)));
             let rmse_over = |keep: &dyn Fn(f64) -> bool| {
                 let (sum, n) = pairs()
@@ -95,9 +102,19 @@ pub fn summarize<const NQ: usize, const NU: usize, const NF: usize>(scenario: &s
                 }
             };
             let steady_estimate = mean(&mut pairs().filter(|(t, _, _)| steady.contains(*t)).map(|(_, e, _)| e));
-            let steady_error = (steady_estimate - steady_force).norm();
+            let bias = steady_estimate - steady_force;
+            let steady_error = bias.norm();
+            let direction = steady_force / steady_force.norm();
+            let time_to_90 = contact.and_then(|t_c| {
+                pairs()
+                    .find(|(t, e, _)| *t >= t_c && e.dot(&direction) >= 0.9 * steady_force.norm())
+                    .map(|(t, _, _)| t - t_c)
+            });
             MethodSummary {
-                method: method.name(),
+                method: spec.method.name(),
+                bandwidth: spec.method.has_bandwidth().then_some(spec.settings.bandwidth),
+                steady_bias: bias.iter().copied().collect(),
+                time_to_90,
                 steady_error,
                 steady_error_percent: 100.0 * steady_error / steady_force.norm(),
                 rmse: phases.iter().map(|p| rmse_over(&|t| p.contains(t))).collect(),

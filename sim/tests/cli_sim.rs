@@ -134,3 +134,83 @@ fn estimate_rejects_a_malformed_log_and_leaves_no_output() {
     assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 2);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn study_writes_its_table_figures_and_records() {
+    let dir = scratch("study");
+    let (code, stdout, stderr) = am(&["study", "--seeds", "1", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("| momentum |") && stdout.contains("simulations x 30 estimators"), "{stdout}");
+    let mut expected = vec!["study.csv", "study.md"];
+    for stem in ["study_bandwidth", "study_model_error", "study_noise"] {
+        expected.push(Box::leak(format!("{stem}.png").into_boxed_str()));
+        expected.push(Box::leak(format!("{stem}.svg").into_boxed_str()));
+    }
+    expected.sort();
+    assert_eq!(names(&dir), expected);
+    let csv = std::fs::read_to_string(dir.join("study.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for col in ["group", "noise_level", "method", "bandwidth", "rmse_total", "steady_bias_fx", "time_to_90"] {
+        assert!(header.split(',').any(|h| h == col), "missing column {col} in {header}");
+    }
+    // 13 simulations x 30 estimators, one record each
+    assert_eq!(csv.lines().count(), 1 + 13 * 30);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn estimate_runs_every_method_on_a_log() {
+    let dir = scratch("methods");
+    let out = dir.join("out");
+    let (code, _, stderr) = am(&["sim", "wall", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let log = out.join("wall.csv");
+    for method in ["static", "dynamic", "momentum", "dynamic-filtered", "arm-only", "weighted"] {
+        let forces = dir.join(format!("{method}.csv"));
+        let (code, _, stderr) = am(&[
+            "estimate",
+            "--model",
+            "planar4",
+            "--method",
+            method,
+            "--bandwidth",
+            "5",
+            "--input",
+            log.to_str().unwrap(),
+            "--out",
+            forces.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{method}: {stderr}");
+        assert_eq!(std::fs::read_to_string(&forces).unwrap().lines().count(), 10_002, "{method}");
+    }
+    let (code, _, stderr) = am(&[
+        "estimate",
+        "--model",
+        "planar4",
+        "--method",
+        "weighted",
+        "--weights",
+        "1,2,3",
+        "--input",
+        log.to_str().unwrap(),
+        "--out",
+        dir.join("w.csv").to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("--weights: 3 values given, planar4 has 7 coordinates"), "{stderr}");
+    let (code, _, stderr) = am(&[
+        "estimate",
+        "--model",
+        "planar4",
+        "--method",
+        "momentum",
+        "--bandwidth=-1",
+        "--input",
+        log.to_str().unwrap(),
+        "--out",
+        dir.join("m.csv").to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("bandwidth"), "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -8,7 +8,7 @@
 use estimator::planar4::Planar4;
 use sim::methods::Method;
 use sim::scenario::{self, Scenario, Source};
-use sim::simulate::{simulate, Run};
+use sim::simulate::{simulate_all, Run};
 use sim::summary::{summarize, MethodSummary, Summary};
 
 type Planar4Scenario = Scenario<Planar4, 7, 4, 2>;
@@ -24,7 +24,7 @@ fn from_text(text: &str) -> Result<Planar4Scenario, String> {
 }
 
 fn wall() -> (Run<7, 4, 2>, Summary) {
-    let run = simulate(&load("wall"), &Method::ALL).unwrap();
+    let run = simulate_all(&load("wall")).unwrap();
     let summary = summarize("wall", &run);
     (run, summary)
 }
@@ -135,7 +135,7 @@ fn replaying_the_log_reproduces_the_simulators_estimates() {
     let mut buf = Vec::new();
     sim::log::write_csv::<Planar4, 7, 4, 2>(&run, &mut buf).unwrap();
     for (m, method) in Method::ALL.iter().enumerate() {
-        let rows = sim::replay::replay(load("wall").model, *method, buf.as_slice()).unwrap();
+        let rows = sim::replay::replay(load("wall").model, *method, &Default::default(), buf.as_slice()).unwrap();
         assert_eq!(rows.len(), run.samples.len());
         for (k, (t, f, _)) in rows.iter().enumerate() {
             assert_eq!(*t, run.samples[k].t);
@@ -172,7 +172,7 @@ fn rotor_lag_noise_and_waypoints_behave_as_specified() {
     assert_eq!(sc.steps(), 1000);
     assert_eq!(sc.reference_at(0.5)[0], 0.0);
     assert_eq!(sc.reference_at(1.5)[0], 0.3);
-    let run = simulate(&sc, &Method::ALL).unwrap();
+    let run = simulate_all(&sc).unwrap();
     // Rotor lag: the actual thrust moves towards the previous command by
     // 1 - exp(-dt / tau) per step.
     let decay = (-(1.0 / 500.0) / 0.03_f64).exp();
@@ -187,7 +187,7 @@ fn rotor_lag_noise_and_waypoints_behave_as_specified() {
     let mut quiet = sc.clone();
     quiet.noise_q = Default::default();
     quiet.noise_qd = Default::default();
-    let clean = simulate(&quiet, &Method::ALL).unwrap();
+    let clean = simulate_all(&quiet).unwrap();
     for (a, b) in run.samples.iter().zip(&clean.samples) {
         assert_eq!(a.q, b.q);
     }
@@ -195,7 +195,7 @@ fn rotor_lag_noise_and_waypoints_behave_as_specified() {
     let std = (residual.iter().map(|r| r * r).sum::<f64>() / residual.len() as f64).sqrt();
     assert!((std - 0.002).abs() < 0.0003, "noise std {std}");
     // ... and is reproducible from the seed.
-    let again = simulate(&sc, &Method::ALL).unwrap();
+    let again = simulate_all(&sc).unwrap();
     assert_eq!(run.samples[500].q_measured, again.samples[500].q_measured);
 }
 
@@ -224,7 +224,7 @@ fn a_floor_and_a_wall_are_both_felt() {
         stiffness = 100.0
         damping = 50.0
     "#;
-    let run = simulate(&from_text(text).unwrap(), &Method::ALL).unwrap();
+    let run = simulate_all(&from_text(text).unwrap()).unwrap();
     let walls: std::collections::BTreeSet<usize> = run.switches.iter().filter(|s| s.2).map(|s| s.1).collect();
     assert_eq!(walls.len(), 2, "both planes are touched: {:?}", run.switches);
     let last = run.samples.last().unwrap();

@@ -46,12 +46,31 @@ enum Command {
         model: String,
         #[arg(long, value_enum)]
         method: Method,
+        /// Bandwidth of the momentum observer and the filtered dynamic estimate [Hz].
+        #[arg(long, default_value_t = sim::methods::DEFAULT_BANDWIDTH)]
+        bandwidth: f64,
+        /// Row weights of the weighted estimate, one per coordinate, comma-separated
+        /// (default: each row in newtons, divided by the EE's lever about its coordinate).
+        #[arg(long, value_delimiter = ',')]
+        weights: Option<Vec<f64>>,
         /// Log with columns t, the coordinates, their rates and the inputs (by name); `-` for stdin.
         #[arg(long)]
         input: std::path::PathBuf,
         /// Output CSV: t, the force components, sigma_min.
         #[arg(long)]
         out: std::path::PathBuf,
+    },
+    /// Every estimator over sensor noise, rotor lag and model error, several seeds, in parallel.
+    Study {
+        /// The base scenario (built-in name or .toml file).
+        #[arg(long, default_value = "wall")]
+        scenario: String,
+        /// Directory for study.csv, study.md and the figures.
+        #[arg(long, default_value = "out/study")]
+        out: std::path::PathBuf,
+        /// Seeds per noise level (1 to 4).
+        #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..=4))]
+        seeds: u64,
     },
     /// Simulate a scenario (built-in name such as `wall`, or a .toml file).
     Sim {
@@ -93,7 +112,7 @@ fn sim_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, co
     out: &std::path::Path,
 ) -> Result<bool, String> {
     let scenario = scenario::check::<G, NQ, NU, NF>(source, file)?;
-    let run = simulate::simulate(&scenario, &Method::ALL).map_err(|e| format!("{}: {e}", source.origin))?;
+    let run = simulate::simulate_all(&scenario).map_err(|e| format!("{}: {e}", source.origin))?;
     let summary = summary::summarize(&scenario.name, &run);
     let written = output::write_all(&scenario, &run, &summary, out)?;
     print!("{}", summary::table(&summary, &G::FORCE_AXES));
@@ -107,9 +126,24 @@ fn sim_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, co
 
 fn estimate_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
     method: Method,
+    bandwidth: f64,
+    weights: &Option<Vec<f64>>,
     input: &std::path::Path,
     out: &std::path::Path,
 ) -> Result<bool, String> {
+    let weights = match weights {
+        Some(w) if w.len() != NQ => {
+            return Err(format!(
+                "--weights: {} values given, {} has {NQ} coordinates ({})",
+                w.len(),
+                G::NAME,
+                G::COORDINATES.join(", ")
+            ))
+        }
+        Some(w) => Some(estimator::nalgebra::SVector::<f64, NQ>::from_column_slice(w)),
+        None => None,
+    };
+    let settings = sim::methods::EstimatorSettings { bandwidth, weights };
     let origin = input.display().to_string();
     let reader: Box<dyn std::io::Read> = if origin == "-" {
         Box::new(io::stdin().lock())
@@ -119,6 +153,7 @@ fn estimate_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usiz
     let rows = match sim::replay::replay(
         estimator::Model::<G, NQ, NU, NF>::with_defaults(),
         method,
+        &settings,
         io::BufReader::new(reader),
     ) {
         Ok(rows) => rows,
@@ -135,6 +170,35 @@ fn estimate_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usiz
     })
     .map_err(|e: io::Error| format!("{}: {e}", out.display()))?;
     eprintln!("{}: {} rows, {} estimate, written to {}", origin, rows.len(), method.name(), out.display());
+    Ok(true)
+}
+
+fn study_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    source: &scenario::Source,
+    file: scenario::ScenarioFile,
+    seeds: usize,
+    out: &std::path::Path,
+) -> Result<bool, String> {
+    let base = scenario::check::<G, NQ, NU, NF>(source, file)?;
+    let cases = sim::study::cases(&sim::study::SEEDS[..seeds]);
+    let bar = indicatif::ProgressBar::new(cases.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} simulations, {elapsed} elapsed, eta {eta}")
+            .expect("a valid progress template"),
+    );
+    let started = std::time::Instant::now();
+    let records = sim::study::run(&base, &cases, || bar.inc(1)).map_err(|e| format!("{}: {e}", source.origin))?;
+    bar.finish_and_clear();
+    let written = sim::study_report::write_all(&records, &G::FORCE_AXES, seeds, out)?;
+    print!("{}", sim::study_report::markdown(&records, seeds));
+    println!(
+        "\n{} simulations x {} estimators in {:.1} s on {} threads",
+        cases.len(),
+        sim::study::specs::<NQ>(None).len(),
+        started.elapsed().as_secs_f64(),
+        rayon::current_num_threads()
+    );
+    println!("wrote {}", written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
     Ok(true)
 }
 
@@ -158,9 +222,16 @@ fn run(cli: Cli) -> Result<bool, String> {
         Command::Terms { model } => {
             estimator::with_model!(model.as_str(), terms_model()).ok_or_else(|| unknown(&model))?
         }
-        Command::Estimate { model, method, input, out } => {
-            estimator::with_model!(model.as_str(), estimate_model(method, &input, &out))
+        Command::Estimate { model, method, bandwidth, weights, input, out } => {
+            estimator::with_model!(model.as_str(), estimate_model(method, bandwidth, &weights, &input, &out))
                 .ok_or_else(|| unknown(&model))?
+        }
+        Command::Study { scenario, out, seeds } => {
+            let source = scenario::Source::load(&scenario)?;
+            let file = source.parse()?;
+            let model = file.model.clone();
+            estimator::with_model!(model.as_str(), study_model(&source, file, seeds as usize, &out))
+                .ok_or_else(|| format!("{}: model: {}", source.origin, unknown(&model)))?
         }
         Command::Sim { scenario, out } => {
             let source = scenario::Source::load(&scenario)?;
