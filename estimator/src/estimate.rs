@@ -72,6 +72,44 @@ pub fn dynamic_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU
     solve(model, ws, FunctionId::DynamicEstimate, [q.as_slice(), qd.as_slice(), qdd.as_slice(), u.as_slice(), p])
 }
 
+/// Implements [`ForceEstimator`] for an estimator type with inherent
+/// `update` and `reset`; `$name` is the method's name given `$this`.
+macro_rules! force_estimator {
+    ($ty:ident, |$this:ident| $name:expr) => {
+        impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>
+            $crate::estimate::ForceEstimator<NQ, NU, NF> for $ty<G, NQ, NU, NF>
+        {
+            fn name(&self) -> &'static str {
+                let $this = self;
+                $name
+            }
+
+            fn update(
+                &mut self,
+                t: f64,
+                q: &SVector<f64, NQ>,
+                qd: &SVector<f64, NQ>,
+                u: &SVector<f64, NU>,
+            ) -> Result<Option<&Estimate<NF>>, Error> {
+                $ty::update(self, t, q, qd, u)
+            }
+
+            fn reset(&mut self) {
+                $ty::reset(self)
+            }
+        }
+    };
+}
+pub(crate) use force_estimator;
+
+force_estimator!(StaticEstimator, |_this| "static");
+force_estimator!(DynamicEstimator, |this| match this.rows {
+    Rows::All => "dynamic",
+    Rows::ArmOnly => "arm-only",
+    Rows::Weighted(_) => "weighted",
+});
+force_estimator!(FilteredDynamicEstimator, |_this| "dynamic-filtered");
+
 /// An estimator fed one sample at a time, as in a control loop or a log
 /// replay: time `t` [s], `q`, `qd` (dim NQ) and the input `u` (dim NU)
 /// applied from `t` until the next sample (zero-order hold).
@@ -106,28 +144,23 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
     pub fn new(model: Model<G, NQ, NU, NF>) -> Self {
         Self { model, ws: Workspace::new(), estimate: Estimate { force: SVector::zeros(), lambda_min: 0.0, rank: 0 } }
     }
-}
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> ForceEstimator<NQ, NU, NF>
-    for StaticEstimator<G, NQ, NU, NF>
-{
-    fn name(&self) -> &'static str {
-        "static"
-    }
-
-    fn update(
+    /// The static estimate of one sample with the input it applies; `qd` is
+    /// checked but plays no part. Allocates nothing.
+    pub fn update(
         &mut self,
         t: f64,
         q: &SVector<f64, NQ>,
-        _qd: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        validate::finite("t", &[t])?;
+        validate::sample::<G, NQ, NU, NF>(t, q, qd, u)?;
         self.estimate = static_estimate(&self.model, &mut self.ws, q, u)?;
         Ok(Some(&self.estimate))
     }
 
-    fn reset(&mut self) {}
+    /// Nothing to forget: every sample stands alone.
+    pub fn reset(&mut self) {}
 }
 
 /// Arm-only estimate: the joint rows of paper eq. 2 alone (base rows
@@ -173,10 +206,8 @@ fn check_dynamic_inputs<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU
     qdd: &SVector<f64, NQ>,
     u: &SVector<f64, NU>,
 ) -> Result<(), Error> {
-    validate::finite("q", q.as_slice())?;
-    validate::finite("qd", qd.as_slice())?;
-    validate::finite("qdd", qdd.as_slice())?;
-    validate::input::<G, NQ, NU, NF>(u.as_slice())
+    validate::state::<G, NQ, NU, NF>(q, qd, u)?;
+    validate::finite("qdd", qdd.as_slice())
 }
 
 fn check_weights<const NQ: usize>(w: &SVector<f64, NQ>) -> Result<(), Error> {
@@ -220,32 +251,6 @@ pub struct DynamicEstimator<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, cons
     rows: Rows<NQ>,
     previous: Option<Sample<NQ, NU>>,
     estimate: Estimate<NF>,
-}
-
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> ForceEstimator<NQ, NU, NF>
-    for DynamicEstimator<G, NQ, NU, NF>
-{
-    fn name(&self) -> &'static str {
-        match self.rows {
-            Rows::All => "dynamic",
-            Rows::ArmOnly => "arm-only",
-            Rows::Weighted(_) => "weighted",
-        }
-    }
-
-    fn update(
-        &mut self,
-        t: f64,
-        q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
-        u: &SVector<f64, NU>,
-    ) -> Result<Option<&Estimate<NF>>, Error> {
-        DynamicEstimator::update(self, t, q, qd, u)
-    }
-
-    fn reset(&mut self) {
-        DynamicEstimator::reset(self)
-    }
 }
 
 impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> DynamicEstimator<G, NQ, NU, NF> {
@@ -299,10 +304,7 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
         qd: &SVector<f64, NQ>,
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        validate::finite("t", &[t])?;
-        validate::finite("q", q.as_slice())?;
-        validate::finite("qd", qd.as_slice())?;
-        validate::input::<G, NQ, NU, NF>(u.as_slice())?;
+        validate::sample::<G, NQ, NU, NF>(t, q, qd, u)?;
         let sample = Sample { t, qd: *qd, u: *u };
         let Some(previous) = self.previous else {
             self.previous = Some(sample);
@@ -369,27 +371,5 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
     pub fn reset(&mut self) {
         self.inner.reset();
         self.last = None;
-    }
-}
-
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> ForceEstimator<NQ, NU, NF>
-    for FilteredDynamicEstimator<G, NQ, NU, NF>
-{
-    fn name(&self) -> &'static str {
-        "dynamic-filtered"
-    }
-
-    fn update(
-        &mut self,
-        t: f64,
-        q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
-        u: &SVector<f64, NU>,
-    ) -> Result<Option<&Estimate<NF>>, Error> {
-        FilteredDynamicEstimator::update(self, t, q, qd, u)
-    }
-
-    fn reset(&mut self) {
-        FilteredDynamicEstimator::reset(self)
     }
 }

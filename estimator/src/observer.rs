@@ -34,7 +34,6 @@
 
 use nalgebra::SVector;
 
-use crate::estimate::ForceEstimator;
 use crate::filter::Decay;
 use crate::pinv::{self, Estimate, Solved};
 use crate::spec::FunctionId;
@@ -101,10 +100,7 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
         qd: &SVector<f64, NQ>,
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        validate::finite("t", &[t])?;
-        validate::finite("q", q.as_slice())?;
-        validate::finite("qd", qd.as_slice())?;
-        validate::input::<G, NQ, NU, NF>(u.as_slice())?;
+        validate::sample::<G, NQ, NU, NF>(t, q, qd, u)?;
         let p = self.model.params().as_slice();
         // Borrowed, not copied: the state is four vectors.
         let Some(prev) = &self.state else {
@@ -165,24 +161,4 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
     }
 }
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> ForceEstimator<NQ, NU, NF>
-    for MomentumObserver<G, NQ, NU, NF>
-{
-    fn name(&self) -> &'static str {
-        "momentum"
-    }
-
-    fn update(
-        &mut self,
-        t: f64,
-        q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
-        u: &SVector<f64, NU>,
-    ) -> Result<Option<&Estimate<NF>>, Error> {
-        MomentumObserver::update(self, t, q, qd, u)
-    }
-
-    fn reset(&mut self) {
-        MomentumObserver::reset(self)
-    }
-}
+crate::estimate::force_estimator!(MomentumObserver, |_this| "momentum");

@@ -143,9 +143,7 @@ pub fn compute_dynamics<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU
     qd: &SVector<f64, NQ>,
     u: &SVector<f64, NU>,
 ) -> Result<DynamicsTerms<NQ, NF>, Error> {
-    validate::finite("q", q.as_slice())?;
-    validate::finite("qd", qd.as_slice())?;
-    validate::input::<G, NQ, NU, NF>(u.as_slice())?;
+    validate::state::<G, NQ, NU, NF>(q, qd, u)?;
     let mut t = DynamicsTerms::<NQ, NF> {
         mass_matrix: SMatrix::zeros(),
         bias: SVector::zeros(),
@@ -181,9 +179,7 @@ pub fn compute_forward_dynamics<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, 
     u: &SVector<f64, NU>,
     f: &SVector<f64, NF>,
 ) -> Result<SVector<f64, NQ>, Error> {
-    validate::finite("q", q.as_slice())?;
-    validate::finite("qd", qd.as_slice())?;
-    validate::input::<G, NQ, NU, NF>(u.as_slice())?;
+    validate::state::<G, NQ, NU, NF>(q, qd, u)?;
     validate::finite("f", f.as_slice())?;
     let inputs = [q.as_slice(), qd.as_slice(), u.as_slice(), f.as_slice(), model.params().as_slice()];
     eval(ws, FunctionId::ForwardDynamics, inputs)

@@ -1,5 +1,7 @@
 //! Input checks shared by every entry point.
 
+use nalgebra::SVector;
+
 use crate::{Error, GeneratedModel, InputKind};
 
 // Inlined so the loop sees the constant length of the caller's vector and
@@ -37,6 +39,30 @@ pub(crate) fn input<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: us
         }
     }
     Ok(())
+}
+
+/// A state and the input acting on it: q, qd finite, u a valid input.
+#[inline(always)]
+pub(crate) fn state<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    q: &SVector<f64, NQ>,
+    qd: &SVector<f64, NQ>,
+    u: &SVector<f64, NU>,
+) -> Result<(), Error> {
+    finite("q", q.as_slice())?;
+    finite("qd", qd.as_slice())?;
+    input::<G, NQ, NU, NF>(u.as_slice())
+}
+
+/// One sample of a sample-by-sample estimator: a finite time and a state.
+#[inline(always)]
+pub(crate) fn sample<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    t: f64,
+    q: &SVector<f64, NQ>,
+    qd: &SVector<f64, NQ>,
+    u: &SVector<f64, NU>,
+) -> Result<(), Error> {
+    finite("t", &[t])?;
+    state::<G, NQ, NU, NF>(q, qd, u)
 }
 
 /// Results of generated code must be finite when the inputs were.
