@@ -9,6 +9,7 @@ use std::ops::Range;
 use std::path::Path;
 use std::sync::Once;
 
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -129,6 +130,41 @@ fn robust_range(values: &[f64]) -> (f64, f64) {
 
 type Area<'a, DB> = DrawingArea<DB, Shift>;
 
+/// Axis descriptions and the house style of every chart's mesh; the caller
+/// adds label formatters and draws.
+pub(crate) fn mesh<'a, 'b, DB, XT, YT, X, Y>(
+    chart: &'b mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    x_desc: &str,
+    y_desc: &str,
+    tick: u32,
+    label: u32,
+) -> plotters::chart::MeshStyle<'a, 'b, X, Y, DB>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = XT> + ValueFormatter<XT>,
+    Y: Ranged<ValueType = YT> + ValueFormatter<YT>,
+{
+    let mut m = chart.configure_mesh();
+    m.x_desc(x_desc).y_desc(y_desc).label_style(style(tick)).axis_desc_style(style(label)).light_line_style(WHITE);
+    m
+}
+
+/// Every chart's legend: boxed, half-transparent, at `position`.
+pub(crate) fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+    size: u32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .label_font(style(size))
+        .legend_area_size(55)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+}
+
 pub(crate) fn style(size: u32) -> TextStyle<'static> {
     (FONT, size).into_font().into()
 }
@@ -149,14 +185,7 @@ fn draw<DB: DrawingBackend>(root: &Area<'_, DB>, fig: &Figure) -> Result<(), Dra
             .x_label_area_size(70)
             .y_label_area_size(90)
             .build_cartesian_2d(padded(x_lo, x_hi + 0.3, 0.08), padded(y_lo, y_hi, 0.15))?;
-        chart
-            .configure_mesh()
-            .x_desc(format!("{ax} [m]"))
-            .y_desc(format!("{ay} [m]"))
-            .label_style(style(TICK_SIZE))
-            .axis_desc_style(style(LABEL_SIZE))
-            .light_line_style(WHITE)
-            .draw()?;
+        mesh(&mut chart, &format!("{ax} [m]"), &format!("{ay} [m]"), TICK_SIZE, LABEL_SIZE).draw()?;
         let x_range = chart.x_range();
         let y_range = chart.y_range();
         for (i, w) in fig.walls.iter().enumerate() {
@@ -200,14 +229,7 @@ fn draw<DB: DrawingBackend>(root: &Area<'_, DB>, fig: &Figure) -> Result<(), Dra
                 .label(format!("contact force, {:.2} m per N", scale))
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 40, y)], arrow_color.stroke_width(LINE)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font(style(LEGEND_SIZE))
-            .legend_area_size(55)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        legend(&mut chart, SeriesLabelPosition::LowerRight, LEGEND_SIZE)?;
     }
 
     // (b) end-effector coordinates over time, with the wall
@@ -220,14 +242,7 @@ fn draw<DB: DrawingBackend>(root: &Area<'_, DB>, fig: &Figure) -> Result<(), Dra
             .x_label_area_size(70)
             .y_label_area_size(90)
             .build_cartesian_2d(0.0..t_end, padded(lo, hi, 0.1))?;
-        chart
-            .configure_mesh()
-            .x_desc("t [s]")
-            .y_desc("position [m]")
-            .label_style(style(TICK_SIZE))
-            .axis_desc_style(style(LABEL_SIZE))
-            .light_line_style(WHITE)
-            .draw()?;
+        mesh(&mut chart, "t [s]", "position [m]", TICK_SIZE, LABEL_SIZE).draw()?;
         for w in &fig.walls {
             // A wall normal to an axis is a constant line on that coordinate.
             let (nx, ny) = w.normal;
@@ -253,14 +268,7 @@ fn draw<DB: DrawingBackend>(root: &Area<'_, DB>, fig: &Figure) -> Result<(), Dra
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 40, y)], color.stroke_width(LINE)));
         }
         mark_contact(&mut chart, fig.first_contact)?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font(style(LEGEND_SIZE))
-            .legend_area_size(55)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        legend(&mut chart, SeriesLabelPosition::LowerRight, LEGEND_SIZE)?;
     }
 
     // (c) force over the whole run, (d) around the impact; one column per component
@@ -337,14 +345,7 @@ fn force_panel<DB: DrawingBackend>(
         .x_label_area_size(70)
         .y_label_area_size(100)
         .build_cartesian_2d(window.clone(), range.clone())?;
-    chart
-        .configure_mesh()
-        .x_desc("t [s]")
-        .y_desc(format!("{name} [N]"))
-        .label_style(style(TICK_SIZE))
-        .axis_desc_style(style(LABEL_SIZE))
-        .light_line_style(WHITE)
-        .draw()?;
+    mesh(&mut chart, "t [s]", &format!("{name} [N]"), TICK_SIZE, LABEL_SIZE).draw()?;
     let clip = |v: f64| v.clamp(range.start, range.end);
     // The truth wide underneath, the estimates narrower on top, so that an
     // estimate lying on the truth stays visible.
@@ -384,19 +385,13 @@ fn force_panel<DB: DrawingBackend>(
             )))?;
         }
     }
-    chart
-        .configure_series_labels()
-        // Where the data leave room: over the run fx ends negative and fy
-        // near zero; at impact the fx spike is on the left, going down.
-        .position(match (component == 0, robust) {
-            (true, true) | (false, false) => SeriesLabelPosition::UpperRight,
-            _ => SeriesLabelPosition::LowerRight,
-        })
-        .label_font(style(LEGEND_SIZE))
-        .legend_area_size(55)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+    // Where the data leave room: over the run fx ends negative and fy near
+    // zero; at impact the fx spike is on the left, going down.
+    let position = match (component == 0, robust) {
+        (true, true) | (false, false) => SeriesLabelPosition::UpperRight,
+        _ => SeriesLabelPosition::LowerRight,
+    };
+    legend(&mut chart, position, LEGEND_SIZE)?;
     Ok(())
 }
 

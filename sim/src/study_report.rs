@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 
 use crate::methods::Method;
-use crate::plot::{method_color, register_font, style};
+use crate::plot::{legend, mesh, method_color, register_font, style};
 use crate::study::{
     best_bandwidth, mean, selects, Record, BANDWIDTHS, MODEL_ERRORS, NOISE_LEVELS, REALISTIC, ROTOR_LAG,
 };
@@ -249,16 +249,10 @@ fn draw_noise<DB: DrawingBackend>(
             .y_label_area_size(110)
             .build_cartesian_2d(-0.3f64..(NOISE_LEVELS.len() as f64 - 0.7), range.log_scale())
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc("sensor noise (x realistic)")
-            .y_desc("RMSE [N]")
+        mesh(&mut chart, "sensor noise (x realistic)", "RMSE [N]", 22, 26)
             .x_labels(NOISE_LEVELS.len())
             .x_label_formatter(&|x| noise_label(x.round() as usize))
             .y_label_formatter(&|y| format!("{y:.0e}"))
-            .label_style(style(22))
-            .axis_desc_style(style(26))
-            .light_line_style(WHITE)
             .draw()
             .map_err(err)?;
         for (i, (method, values)) in series.iter().enumerate() {
@@ -272,15 +266,7 @@ fn draw_noise<DB: DrawingBackend>(
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 40, y)], color.stroke_width(LINE)));
             chart.draw_series(points.iter().map(|p| Circle::new(*p, 6, color.filled()))).map_err(err)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font(style(22))
-            .legend_area_size(55)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart, SeriesLabelPosition::LowerRight, 22).map_err(err)?;
     }
     Ok(())
 }
@@ -323,14 +309,8 @@ fn draw_bandwidth<DB: DrawingBackend>(
             log_range(all.into_iter()).log_scale(),
         )
         .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("bandwidth [Hz]")
-        .y_desc("RMSE over the whole run [N]")
+    mesh(&mut chart, "bandwidth [Hz]", "RMSE over the whole run [N]", 24, 28)
         .y_label_formatter(&|y| format!("{y:.0e}"))
-        .label_style(style(24))
-        .axis_desc_style(style(28))
-        .light_line_style(WHITE)
         .draw()
         .map_err(err)?;
     for (i, &level) in NOISE_LEVELS.iter().enumerate() {
@@ -348,15 +328,7 @@ fn draw_bandwidth<DB: DrawingBackend>(
             chart.draw_series(std::iter::once(Circle::new(p, 9, color.filled()))).map_err(err)?;
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font(style(24))
-        .legend_area_size(55)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 24).map_err(err)?;
     Ok(())
 }
 
@@ -393,15 +365,9 @@ fn draw_model_error<DB: DrawingBackend>(
         .y_label_area_size(120)
         .build_cartesian_2d(-0.5f64..(MODEL_ERRORS.len() as f64 - 0.5), (lo - pad)..(hi + pad))
         .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("model error of the simulated truth")
-        .y_desc("bias [N]")
+    mesh(&mut chart, "model error of the simulated truth", "bias [N]", 22, 28)
         .x_labels(MODEL_ERRORS.len())
         .x_label_formatter(&|x| MODEL_ERRORS.get(x.round() as usize).map_or(String::new(), |m| m.0.to_string()))
-        .label_style(style(22))
-        .axis_desc_style(style(28))
-        .light_line_style(WHITE)
         .draw()
         .map_err(err)?;
     let n = series.len() as f64;
@@ -421,15 +387,7 @@ fn draw_model_error<DB: DrawingBackend>(
     chart
         .draw_series(LineSeries::new([(-0.5, 0.0), (MODEL_ERRORS.len() as f64 - 0.5, 0.0)], BLACK.stroke_width(1)))
         .map_err(err)?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .label_font(style(22))
-        .legend_area_size(55)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, SeriesLabelPosition::LowerLeft, 22).map_err(err)?;
     Ok(())
 }
 
