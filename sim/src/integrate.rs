@@ -14,7 +14,7 @@
 use std::cell::Cell;
 
 use differential_equations::interpolate::Interpolation;
-use differential_equations::methods::ExplicitRungeKutta;
+use differential_equations::methods::{ExplicitRungeKutta, ImplicitRungeKutta};
 use differential_equations::ode::OrdinaryNumericalMethod;
 use differential_equations::prelude::*;
 use differential_equations::solout::Solout;
@@ -29,6 +29,9 @@ pub enum Method {
     Dopri5,
     /// Dormand-Prince 8(5,3), for long conservation runs.
     Dop853,
+    /// Radau IIA of order 5, implicit: kept for the benchmark that shows
+    /// it slower than Dormand-Prince 5(4) on the wall scenario.
+    Radau5,
 }
 
 /// Method and tolerances of an [`Integrator`].
@@ -222,6 +225,14 @@ impl Integrator {
                 y0,
                 watch,
                 ExplicitRungeKutta::dop853().rtol(s.rtol).atol(s.atol).h0(h0).h_max(s.h_max),
+            ),
+            Method::Radau5 => run(
+                plant,
+                t0,
+                t1,
+                y0,
+                watch,
+                ImplicitRungeKutta::radau5().rtol(s.rtol).atol(s.atol).h0(h0).h_max(s.h_max),
             ),
         };
         if let Some(e) = plant.take_error() {

@@ -123,14 +123,6 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
         self.error.take()
     }
 
-    fn ee(&self, y: &State<NQ>) -> Result<(SVector<f64, NF>, SVector<f64, NF>), Error> {
-        let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
-        let mut ws = self.ws.borrow_mut();
-        let x = estimator::compute_ee_position(self.model, &mut ws, &q)?;
-        let j = estimator::compute_ee_jacobian(self.model, &mut ws, &q)?;
-        Ok((x, j * qd))
-    }
-
     fn ee_position(&self, y: &State<NQ>) -> Result<SVector<f64, NF>, Error> {
         estimator::compute_ee_position(self.model, &mut self.ws.borrow_mut(), &y.column(0).into_owned())
     }
@@ -138,7 +130,8 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
     /// Decides the contact mode from the state: a wall is in contact when
     /// the end effector is inside it, or on it and moving in.
     pub fn set_mode_from_state(&mut self, y: &State<NQ>) -> Result<(), Error> {
-        let (x, xd) = self.ee(y)?;
+        let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
+        let (x, xd) = estimator::compute_ee_state(self.model, &mut self.ws.borrow_mut(), &q, &qd)?;
         for (flag, wall) in self.contact.iter_mut().zip(self.walls) {
             *flag = wall.in_contact(&x, &xd);
         }

@@ -92,6 +92,15 @@ pub fn simulate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize,
     scenario: &Scenario<G, NQ, NU, NF>,
     estimators: &[EstimatorSpec<NQ>],
 ) -> Result<Run<NQ, NU, NF>, SimError> {
+    simulate_with(scenario, estimators, Settings::SIMULATION)
+}
+
+/// Runs `scenario` with the given estimators and integrator settings.
+pub fn simulate_with<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    scenario: &Scenario<G, NQ, NU, NF>,
+    estimators: &[EstimatorSpec<NQ>],
+    integration: Settings,
+) -> Result<Run<NQ, NU, NF>, SimError> {
     let started = Instant::now();
     // The controller and the estimators know the nominal model; the plant is the truth.
     let model = scenario.model;
@@ -99,7 +108,7 @@ pub fn simulate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize,
         PlanarCascade::new(model, scenario.controller.clone(), scenario.tensions, scenario.control_rate)
             .map_err(SimError::Controller)?;
     let mut plant = Plant::new(&scenario.truth, &scenario.walls);
-    let mut integrator = Integrator::new(Settings::SIMULATION);
+    let mut integrator = Integrator::new(integration);
     let specs = estimators;
     let mut estimators = specs
         .iter()
