@@ -67,9 +67,23 @@ pub fn dynamic_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU
     qdd: &SVector<f64, NQ>,
     u: &SVector<f64, NU>,
 ) -> Result<Estimate<NF>, Error> {
+    eq2_rows(model, ws, FunctionId::DynamicEstimate, q, qd, qdd, u)
+}
+
+/// Rows of paper eq. 2 solved by generated function `id` (all of them, or the arm's).
+#[inline(always)]
+fn eq2_rows<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    model: &Model<G, NQ, NU, NF>,
+    ws: &mut Workspace<G, NQ, NU, NF>,
+    id: FunctionId,
+    q: &SVector<f64, NQ>,
+    qd: &SVector<f64, NQ>,
+    qdd: &SVector<f64, NQ>,
+    u: &SVector<f64, NU>,
+) -> Result<Estimate<NF>, Error> {
     check_dynamic_inputs::<G, NQ, NU, NF>(q, qd, qdd, u)?;
     let p = model.params().as_slice();
-    solve(model, ws, FunctionId::DynamicEstimate, [q.as_slice(), qd.as_slice(), qdd.as_slice(), u.as_slice(), p])
+    solve(model, ws, id, [q.as_slice(), qd.as_slice(), qdd.as_slice(), u.as_slice(), p])
 }
 
 /// Implements [`ForceEstimator`] for an estimator type with inherent
@@ -175,9 +189,7 @@ pub fn arm_only_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const N
     qdd: &SVector<f64, NQ>,
     u: &SVector<f64, NU>,
 ) -> Result<Estimate<NF>, Error> {
-    check_dynamic_inputs::<G, NQ, NU, NF>(q, qd, qdd, u)?;
-    let p = model.params().as_slice();
-    solve(model, ws, FunctionId::ArmOnlyEstimate, [q.as_slice(), qd.as_slice(), qdd.as_slice(), u.as_slice(), p])
+    eq2_rows(model, ws, FunctionId::ArmOnlyEstimate, q, qd, qdd, u)
 }
 
 /// Weighted least squares over every row of paper eq. 2:
