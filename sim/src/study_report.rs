@@ -75,14 +75,11 @@ pub fn write_csv(records: &[Record], axes: &[&str], path: &Path) -> Result<(), S
     .map_err(|e: csv::Error| format!("{}: {e}", path.display()))
 }
 
-/// Bandwidth used for the methods that have one at each noise level: the
-/// observer's best, for the filtered dynamic estimate too (a fair comparison).
-fn bandwidth_at(records: &[Record], level: f64) -> f64 {
-    best_bandwidth(records, level)
-}
-
+/// Mean `metric` of `method` at a noise level; the methods with a bandwidth
+/// at the observer's best one for that level, the filtered dynamic estimate
+/// too (a fair comparison).
 fn noise_metric(records: &[Record], level: f64, method: Method, metric: impl Fn(&Record) -> f64) -> f64 {
-    let bw = bandwidth_at(records, level);
+    let bw = best_bandwidth(records, level);
     mean(records, |r| selects(r, "noise", level, method.name(), bw), metric)
 }
 
@@ -97,7 +94,7 @@ fn label(method: Method, bandwidth: f64) -> String {
 /// The markdown summary.
 pub fn markdown(records: &[Record], seeds: usize) -> String {
     let mut s = String::new();
-    let best: Vec<f64> = NOISE_LEVELS.iter().map(|&l| bandwidth_at(records, l)).collect();
+    let best: Vec<f64> = NOISE_LEVELS.iter().map(|&l| best_bandwidth(records, l)).collect();
     writeln!(s, "Whole-run RMSE [N] of each method against the noise level (multiples of the realistic sensor set), mean over {seeds} seeds; the observer and the filtered dynamic estimate at the observer's best bandwidth for that level (in parentheses, Hz).\n").unwrap();
     write!(s, "| method |").unwrap();
     for (level, bw) in NOISE_LEVELS.iter().zip(&best) {
@@ -113,7 +110,7 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
         writeln!(s).unwrap();
     }
 
-    let bw = bandwidth_at(records, REALISTIC);
+    let bw = best_bandwidth(records, REALISTIC);
     writeln!(s, "\nAt realistic noise ({REALISTIC}x), per phase, mean over {seeds} seeds:\n").unwrap();
     writeln!(s, "| method | RMSE free flight [N] | RMSE impact [N] | RMSE steady [N] | RMSE all [N] | steady bias [N] | time to 90 % [ms] |").unwrap();
     writeln!(s, "|---|---:|---:|---:|---:|---:|---:|").unwrap();
@@ -140,7 +137,7 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
     }
     writeln!(s).unwrap();
     writeln!(s, "|---|{}", "---:|".repeat(MODEL_ERRORS.len())).unwrap();
-    let bw0 = bandwidth_at(records, 0.0);
+    let bw0 = best_bandwidth(records, 0.0);
     for method in Method::ALL {
         write!(s, "| {} |", label(method, bw0)).unwrap();
         for (name, ..) in MODEL_ERRORS {
@@ -159,7 +156,7 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
     for method in Method::ALL {
         write!(s, "| {} |", method.name()).unwrap();
         for level in [0.0, REALISTIC] {
-            let bw = bandwidth_at(records, level);
+            let bw = best_bandwidth(records, level);
             for group in ["noise", "rotor lag"] {
                 write!(
                     s,
