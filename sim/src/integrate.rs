@@ -50,7 +50,7 @@ impl Settings {
     /// ode45's defaults (1e-3, 1e-6), because the finite-difference dynamic
     /// estimate differentiates the simulated velocities. The arm's stiffness
     /// bounds the step anyway: on the wall scenario 1e-9 / 1e-10 changed no
-    /// reported figure beyond its third digit and cost 45 % more steps.
+    /// reported figure beyond its third digit and took 43 % more steps.
     pub const SIMULATION: Settings = Settings { method: Method::Dopri5, rtol: 1e-6, atol: 1e-8, h_max: f64::INFINITY };
 }
 
