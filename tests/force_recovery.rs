@@ -4,47 +4,61 @@
 //! f, the accelerations of the forward dynamics with J_EE^T f added are
 //! exactly what the model predicts; handed those accelerations, the
 //! dynamic estimate must return f (to 1e-9 relative, where J_EE^T has full
-//! rank, which the free-flying base guarantees).
+//! rank, which the free-flying base guarantees). The same holds for the
+//! weighted estimate with any positive weights, and for the arm-only one
+//! where the arm's rows alone resolve the force (the cases that do are
+//! counted, so the check cannot pass by skipping them all).
 //!
-//! Static (paper eq. 3): at a static equilibrium (qd = 0, qdd = 0) the
+//! Static (paper eq. 3): at a static equilibrium (v = 0, v' = 0) the
 //! static and dynamic equations coincide, so the static estimate must
 //! return the force that holds the equilibrium. The equilibrium is found by
-//! Newton's method on the base orientation, arm angles and rotor thrusts.
+//! Newton's method on the base attitude, the arm angles and the rotor
+//! thrusts.
 //!
 //! A sign error in J_EE^T f, a pseudo-inverse of the wrong matrix or an
-//! input matrix that disagrees with the dynamics fails these.
+//! input matrix that disagrees with the dynamics fails these. Both the
+//! injection and the estimate use the generated code; `oracle.rs` repeats
+//! the dynamic case with the force injected through the independent
+//! Newton-Euler dynamics.
+
+use std::cell::Cell;
 
 use estimator::nalgebra::{DMatrix, DVector, SVector};
 use estimator::{GeneratedModel, InputKind, Model, Workspace};
 use property_tests::{configuration, inputs, max_abs, rates, runner, test_every_model, RATE_RANGE};
+use sim::fd::manifold;
 
 /// Largest sampled end-effector force component [N].
 const FORCE_RANGE: f64 = 2.0;
-/// The bound on the recovered force.
+/// The recovered force, relative: measured 3e-13 (the full rows), so the
+/// bound sits three orders above rounding and far below any modelling bug.
 const RECOVERY_TOLERANCE: f64 = 1e-9;
+/// At least this fraction of the arm-only draws must resolve the force.
+const ARM_ONLY_MIN_FRACTION: f64 = 0.5;
 
 fn force<const NF: usize>(range: f64) -> impl proptest::strategy::Strategy<Value = SVector<f64, NF>> {
     rates::<NF>(range)
 }
 
 fn dynamic_estimate_recovers_an_injected_force<
-    G: GeneratedModel<NQ, NU, NF>,
+    G: GeneratedModel<NQ, NV, NU, NF>,
     const NQ: usize,
+    const NV: usize,
     const NU: usize,
     const NF: usize,
 >() {
-    let model = Model::<G, NQ, NU, NF>::with_defaults();
+    let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
     let strategy = (
-        configuration::<G, NQ, NU, NF>(),
-        rates::<NQ>(RATE_RANGE),
-        inputs::<G, NQ, NU, NF>(),
+        configuration::<G, NQ, NV, NU, NF>(),
+        rates::<NV>(RATE_RANGE),
+        inputs::<G, NQ, NV, NU, NF>(),
         force::<NF>(FORCE_RANGE),
     );
     runner(512)
-        .run(&strategy, |(q, qd, u, f)| {
+        .run(&strategy, |(q, v, u, f)| {
             let mut ws = Workspace::new();
-            let qdd = estimator::compute_forward_dynamics(&model, &mut ws, &q, &qd, &u, &f).unwrap();
-            let e = estimator::dynamic_estimate(&model, &mut ws, &q, &qd, &qdd, &u).unwrap();
+            let (_, vd) = estimator::compute_forward_dynamics(&model, &mut ws, &q, &v, &u, &f).unwrap();
+            let e = estimator::dynamic_estimate(&model, &mut ws, &q, &v, &vd, &u).unwrap();
             proptest::prop_assert_eq!(e.rank, NF);
             let err = max_abs((e.force - f).as_slice());
             proptest::prop_assert!(
@@ -57,57 +71,71 @@ fn dynamic_estimate_recovers_an_injected_force<
 }
 
 fn arm_only_and_weighted_estimates_recover_an_injected_force<
-    G: GeneratedModel<NQ, NU, NF>,
+    G: GeneratedModel<NQ, NV, NU, NF>,
     const NQ: usize,
+    const NV: usize,
     const NU: usize,
     const NF: usize,
 >() {
     // Same construction; the arm's joint rows alone determine f wherever
-    // J_arm^T has full rank, and any positive weights give the same exact f.
-    let model = Model::<G, NQ, NU, NF>::with_defaults();
+    // they resolve it, and any positive weights give the same exact f.
+    let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
     let strategy = (
-        configuration::<G, NQ, NU, NF>(),
-        rates::<NQ>(RATE_RANGE),
-        inputs::<G, NQ, NU, NF>(),
+        configuration::<G, NQ, NV, NU, NF>(),
+        rates::<NV>(RATE_RANGE),
+        inputs::<G, NQ, NV, NU, NF>(),
         force::<NF>(FORCE_RANGE),
-        rates::<NQ>(1.0),
+        rates::<NV>(1.0),
     );
-    runner(256)
-        .run(&strategy, |(q, qd, u, f, w)| {
+    const CASES: u32 = 256;
+    let (resolved, ran) = (Cell::new(0u32), Cell::new(0u32));
+    runner(CASES)
+        .run(&strategy, |(q, v, u, f, w)| {
+            ran.set(ran.get() + 1);
             let mut ws = Workspace::new();
-            let qdd = estimator::compute_forward_dynamics(&model, &mut ws, &q, &qd, &u, &f).unwrap();
+            let (_, vd) = estimator::compute_forward_dynamics(&model, &mut ws, &q, &v, &u, &f).unwrap();
             let scale = max_abs(f.as_slice()).max(1.0);
-            let e = estimator::arm_only_estimate(&model, &mut ws, &q, &qd, &qdd, &u).unwrap();
-            if e.rank == NF && e.sigma_min() > 1e-3 {
+            let e = estimator::arm_only_estimate(&model, &mut ws, &q, &v, &vd, &u).unwrap();
+            if e.resolved() {
+                resolved.set(resolved.get() + 1);
                 let err = max_abs((e.force - f).as_slice());
-                // Conditioning of the arm rows alone amplifies rounding by 1/sigma_min.
+                // The arm rows' conditioning amplifies rounding by 1 / sigma_min.
                 proptest::prop_assert!(
                     err <= RECOVERY_TOLERANCE * scale / e.sigma_min().min(1.0),
                     "arm-only error {err}"
                 );
             }
-            let weights = w.map(|v| v.abs() + 0.1);
-            let e = estimator::weighted_estimate(&model, &mut ws, &q, &qd, &qdd, &u, &weights).unwrap();
+            let weights = w.map(|x| x.abs() + 0.1);
+            let e = estimator::weighted_estimate(&model, &mut ws, &q, &v, &vd, &u, &weights).unwrap();
             let err = max_abs((e.force - f).as_slice());
             proptest::prop_assert!(err <= RECOVERY_TOLERANCE * scale, "weighted error {err}");
             Ok(())
         })
         .unwrap();
+    let fraction = f64::from(resolved.get()) / f64::from(ran.get());
+    assert!(
+        fraction >= ARM_ONLY_MIN_FRACTION,
+        "{}: the arm-only estimate resolved the force in only {} of {} draws",
+        G::NAME,
+        resolved.get(),
+        ran.get()
+    );
 }
 
 fn dynamic_estimate_of_free_motion_is_zero<
-    G: GeneratedModel<NQ, NU, NF>,
+    G: GeneratedModel<NQ, NV, NU, NF>,
     const NQ: usize,
+    const NV: usize,
     const NU: usize,
     const NF: usize,
 >() {
-    let model = Model::<G, NQ, NU, NF>::with_defaults();
-    let strategy = (configuration::<G, NQ, NU, NF>(), rates::<NQ>(RATE_RANGE), inputs::<G, NQ, NU, NF>());
+    let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
+    let strategy = (configuration::<G, NQ, NV, NU, NF>(), rates::<NV>(RATE_RANGE), inputs::<G, NQ, NV, NU, NF>());
     runner(256)
-        .run(&strategy, |(q, qd, u)| {
+        .run(&strategy, |(q, v, u)| {
             let mut ws = Workspace::new();
-            let qdd = estimator::compute_forward_dynamics(&model, &mut ws, &q, &qd, &u, &SVector::zeros()).unwrap();
-            let e = estimator::dynamic_estimate(&model, &mut ws, &q, &qd, &qdd, &u).unwrap();
+            let (_, vd) = estimator::compute_forward_dynamics(&model, &mut ws, &q, &v, &u, &SVector::zeros()).unwrap();
+            let e = estimator::dynamic_estimate(&model, &mut ws, &q, &v, &vd, &u).unwrap();
             // Zero up to rounding of the generalised forces that cancel.
             let a = estimator::compute_input_matrix(&model, &mut ws, &q).unwrap();
             let scale = max_abs((a * u).as_slice()).max(1.0);
@@ -118,90 +146,85 @@ fn dynamic_estimate_of_free_motion_is_zero<
 }
 
 /// Residual of the static equilibrium G + K - A u - J^T f at (q, u).
-fn residual<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    model: &Model<G, NQ, NU, NF>,
+fn residual<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    model: &Model<G, NQ, NV, NU, NF>,
     q: &SVector<f64, NQ>,
     u: &SVector<f64, NU>,
     f: &SVector<f64, NF>,
-) -> SVector<f64, NQ> {
+) -> SVector<f64, NV> {
     let mut ws = Workspace::new();
     let zero = SVector::zeros();
-    let qdd = estimator::compute_forward_dynamics(model, &mut ws, q, &zero, u, f).unwrap();
-    // M qdd = A u + J^T f - G - K at qd = 0 (and D qd = 0): the residual is -M qdd.
-    -(estimator::compute_mass_matrix(model, &mut ws, q).unwrap() * qdd)
+    let (_, vd) = estimator::compute_forward_dynamics(model, &mut ws, q, &zero, u, f).unwrap();
+    // M v' = A u + J^T f - G - K at v = 0 (and D v = 0): the residual is -M v'.
+    -(estimator::compute_mass_matrix(model, &mut ws, q).unwrap() * vd)
 }
 
 fn static_estimate_is_exact_at_a_static_equilibrium<
-    G: GeneratedModel<NQ, NU, NF>,
+    G: GeneratedModel<NQ, NV, NU, NF>,
     const NQ: usize,
+    const NV: usize,
     const NU: usize,
     const NF: usize,
 >() {
-    let model = Model::<G, NQ, NU, NF>::with_defaults();
+    let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
     // Base translation leaves the static equations unchanged: solve for the
-    // other coordinates and the rotor thrusts, with tensions and force given.
-    let free: Vec<usize> = (0..NQ).filter(|&i| G::COORDINATES[i].len() > 1).collect();
+    // other degrees of freedom (attitude, joint angles: the speeds past the
+    // translations, moved on the manifold) and the rotor thrusts, with
+    // tensions and force given.
+    let translations = if G::QUATERNION.is_some() { 3 } else { 2 };
+    let free: Vec<usize> = (translations..NV).collect();
     let rotors: Vec<usize> = (0..NU).filter(|&i| G::INPUTS[i].kind == InputKind::Thrust).collect();
-    let strategy = (inputs::<G, NQ, NU, NF>(), force::<NF>(0.5));
+    let level = sim::methods::zero_configuration::<G, NQ, NV, NU, NF>();
+    let strategy = (inputs::<G, NQ, NV, NU, NF>(), force::<NF>(0.5));
     runner(32)
         .run(&strategy, |(mut u, f)| {
             for i in &rotors {
                 u[*i] = 0.0;
             }
-            // Start level, with the thrusts that balance the rest at q = 0
-            // (the residual is linear in them); near zero thrust the base
-            // attitude has no effect and Newton has no direction.
-            let mut q = SVector::<f64, NQ>::zeros();
+            // Start level, with the thrusts that balance the rest at the zero
+            // configuration (the residual is linear in them); near zero
+            // thrust the base attitude has no effect and Newton has no direction.
+            let mut q = level;
             let mut ws = Workspace::new();
             let a = estimator::compute_input_matrix(&model, &mut ws, &q).unwrap();
-            let a_rotors = DMatrix::from_fn(NQ, rotors.len(), |r, c| a[(r, rotors[c])]);
+            let a_rotors = DMatrix::from_fn(NV, rotors.len(), |r, c| a[(r, rotors[c])]);
             let r0 = residual(&model, &q, &u, &f);
             let thrust = a_rotors.pseudo_inverse(1e-12).unwrap() * DVector::from_column_slice(r0.as_slice());
             for (k, &i) in rotors.iter().enumerate() {
                 u[i] = thrust[k];
             }
-            let unknowns = |q: &SVector<f64, NQ>, u: &SVector<f64, NU>| {
-                DVector::from_iterator(
-                    free.len() + rotors.len(),
-                    free.iter().map(|&i| q[i]).chain(rotors.iter().map(|&i| u[i])),
-                )
-            };
-            let apply = |z: &DVector<f64>, q: &mut SVector<f64, NQ>, u: &mut SVector<f64, NU>| {
+            // A step z moves the free degrees of freedom on the manifold and the thrusts.
+            let apply = |z: &DVector<f64>, q: &SVector<f64, NQ>, u: &SVector<f64, NU>| {
+                let mut d = SVector::<f64, NV>::zeros();
                 for (k, &i) in free.iter().enumerate() {
-                    q[i] = z[k];
+                    d[i] = z[k];
                 }
+                let mut un = *u;
                 for (k, &i) in rotors.iter().enumerate() {
-                    u[i] = z[free.len() + k];
+                    un[i] += z[free.len() + k];
                 }
+                (manifold::step::<G, NQ, NV, NU, NF>(q, &d, 1.0), un)
             };
             // Newton with backtracking on |r|, Jacobian by central differences.
             let mut r = residual(&model, &q, &u, &f);
+            let n = free.len() + rotors.len();
             for _ in 0..60 {
                 if r.norm() < 1e-13 {
                     break;
                 }
-                let z = unknowns(&q, &u);
-                let mut jac = DMatrix::<f64>::zeros(NQ, z.len());
-                for k in 0..z.len() {
+                let mut jac = DMatrix::<f64>::zeros(NV, n);
+                for k in 0..n {
                     let h = 1e-7;
-                    let (mut zp, mut zm) = (z.clone(), z.clone());
-                    zp[k] += h;
-                    zm[k] -= h;
-                    let (mut qp, mut up, mut qm, mut um) = (q, u, q, u);
-                    apply(&zp, &mut qp, &mut up);
-                    apply(&zm, &mut qm, &mut um);
-                    jac.set_column(
-                        k,
-                        &DVector::from_column_slice(
-                            ((residual(&model, &qp, &up, &f) - residual(&model, &qm, &um, &f)) / (2.0 * h)).as_slice(),
-                        ),
-                    );
+                    let e = DVector::from_fn(n, |i, _| if i == k { h } else { 0.0 });
+                    let (qp, up) = apply(&e, &q, &u);
+                    let (qm, um) = apply(&(-e), &q, &u);
+                    let column = (residual(&model, &qp, &up, &f) - residual(&model, &qm, &um, &f)) / (2.0 * h);
+                    jac.set_column(k, &DVector::from_column_slice(column.as_slice()));
                 }
-                let step = jac.pseudo_inverse(1e-12).unwrap() * DVector::from_column_slice(r.as_slice());
+                let step = -(jac.pseudo_inverse(1e-12).unwrap() * DVector::from_column_slice(r.as_slice()));
                 let mut alpha = 1.0;
                 loop {
-                    let (mut qn, mut un) = (q, u);
-                    apply(&(&z - &step * alpha), &mut qn, &mut un);
+                    let (qn, un) = apply(&(&step * alpha), &q, &u);
                     let rn = residual(&model, &qn, &un, &f);
                     if rn.norm() < r.norm() || alpha < 1e-6 {
                         (q, u, r) = (qn, un, rn);

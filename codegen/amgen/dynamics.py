@@ -1,27 +1,32 @@
-"""Euler-Lagrange terms derived from a Mechanism, whatever its structure.
+"""Equations of motion derived from a Mechanism, whatever its structure.
 
-    M(q) qdd + C(q, qd) qd + D qd + G(q) + K(q) = J_EE(q)^T f + A(q) u
+    M(q) v' + C(q, v) v + D v + G(q) + K(q) = J_EE(q)^T f + A(q) u,   q' = N(q) v
 
-Nothing here is typed by hand: T, V_gravity, V_spring and the Rayleigh
-function R come from the body poses, and every matrix is a derivative of
-them (M = d2T/dqd2, G = dV_gravity/dq, K = dV_spring/dq, D = d2R/dqd2),
-A comes from the virtual work of the actuators and J_EE = dx_EE/dq.
+in generalised speeds v (MODEL.md: planar models have v = q', spatial
+models the base's world-frame velocity, its body-frame angular velocity and
+the joint rates). Nothing here is typed by hand: every term is a derivative
+of the body kinematics.
 
-Two derivations of the same equations are emitted, and the tests hold them
-to each other:
-
-* Lagrangian, for the individual terms (inspection, `am terms`, `am verify`):
-  M as the Hessian of T, C qd = Mdot qd - dT/dq with Mdot qd a directional
-  derivative (jtimes), and the Christoffel matrix C for the skew-symmetry
-  test;
-* projected Newton-Euler (Kane's form), for the hot paths (the estimates and
-  the simulator's forward dynamics): with each body's centre-of-mass
-  Jacobian J_c and angular-velocity Jacobian J_w,
-      M qdd + C qd = sum_b J_c^T m a_c + J_w^T (I alpha + omega x I omega),
-  where a_c and alpha are directional derivatives of the body velocities
-  along (qd, qdd), and M = sum_b m J_c^T J_c + J_w^T I J_w. Nothing is typed
-  by hand here either: the Jacobians and accelerations come from the same
-  body kinematics by automatic differentiation.
+* T = 1/2 sum (m |v_c|^2 + omega^T I omega), M = d2T/dv2, momentum dT/dv.
+* Potentials and actuators enter through their power along the motion,
+  which is linear in v: G = d/dv (dV_gravity/dt), K = d/dv (dV_spring/dt),
+  A's columns = d/dv of the power of a unit thrust or tension, J_EE =
+  d/dv (dx_EE/dt). With N = I these are the gradients and dx_EE/dq.
+* D = d2R/dv2 of the Rayleigh function.
+* Inertial forces in Kane's form (projected Newton-Euler), which holds for
+  any generalised speeds: with J_c = dv_c/dv and J_w = domega/dv,
+      M v' + C v = sum_b J_c^T m a_c + J_w^T (I alpha + omega x I omega),
+  a_c and alpha the time derivatives of the body velocities along
+  (q' = N v, v'); M = sum_b m J_c^T J_c + J_w^T I J_w.
+* The observer's beta = G + K + D v - C^T v uses C^T v = Mdot v - C v
+  (true for any C with Mdot = C + C^T), Mdot v the derivative of the
+  momentum M(q) v along q' = N(q) v at fixed v. With N = I it is dT/dq,
+  cheaper in the body-momentum form.
+* The C matrix (inspection and the skew test only): the Christoffel matrix
+  when N = I (the classical, unique one); otherwise the body-level
+  factorisation C = sum_b m J_c^T J_c' + J_w^T (I J_w' - [I omega]x J_w),
+  which satisfies C v = the Kane bias and Mdot - 2C skew, because
+  [I omega]x is skew and the rest pairs J'^T I J with its transpose.
 
 Measured for planar4 with CasADi 3.8.2 (instructions, with CSE): the dynamic
 estimate takes 519 in Kane's form, 793 as d/dt(dT/dqd) - dT/dq, 933 with
@@ -41,91 +46,36 @@ from .kinematics import Mechanism
 @dataclass(frozen=True)
 class Terms:
     q: ca.SX
-    qd: ca.SX
-    qdd: ca.SX
+    v: ca.SX
+    vd: ca.SX
     u: ca.SX
     T: ca.SX
     V_gravity: ca.SX
     V_spring: ca.SX
     M: ca.SX
     C: ca.SX
-    coriolis: ca.SX  # C qd, vector form
+    coriolis: ca.SX  # C v, vector form (Lagrangian when N = I, Kane otherwise)
     G: ca.SX
     K: ca.SX
     D: ca.SX
     A: ca.SX
     x_EE: ca.SX
     J_EE: ca.SX
-    dT_dq: ca.SX
-    momentum: ca.SX  # dT/dqd = M qd
-    M_kane: ca.SX  # M, projected Newton-Euler form
-    inertial_kane: ca.SX  # M qdd + C qd, projected Newton-Euler form
-    coriolis_kane: ca.SX  # C qd, projected Newton-Euler form
-    momentum_kane: ca.SX  # M qd as sum of J_c^T m v_c + J_w^T I w
-    dT_dq_kane: ca.SX  # dT/dq = C^T qd as sum of (dv_c/dq)^T m v_c + (dw/dq)^T I w
+    xd_EE: ca.SX
+    ct_v: ca.SX  # C^T v
+    M_kane: ca.SX
+    inertial_kane: ca.SX  # M v' + C v
+    coriolis_kane: ca.SX  # C v
+    momentum_kane: ca.SX  # M v as sum of J_c^T m v_c + J_w^T I w
 
 
-def derive(mech: Mechanism, gravity: ca.SX) -> Terms:
-    q, qd = mech.q, mech.qd
-    n = q.numel()
-    qdd = ca.SX.sym("qdd", n)
-    u = ca.SX.sym("u", len(mech.rotors) + len(mech.tendons))
-
-    T = 0
-    V_gravity = 0
-    for body in mech.bodies:
-        v = ca.jtimes(body.com, q, qd)
-        T += 0.5 * body.mass * ca.dot(v, v)
-        T += 0.5 * ca.dot(body.omega, ca.mtimes(body.inertia, body.omega))
-        V_gravity += body.mass * gravity * ca.dot(mech.up, body.com)
-    V_spring = mech.spring_potential
-
-    momentum = ca.gradient(T, qd)
-    M = ca.jacobian(momentum, qd)
-    dT_dq = ca.gradient(T, q)
-    coriolis = ca.jtimes(momentum, q, qd) - dT_dq
-    # Christoffel form C = (Mdot + dp/dq - dp/dq^T) / 2 with p = M qd held at
-    # fixed qd; it satisfies C qd = Mdot qd - dT/dq and Mdot - 2C skew.
-    Mdot = ca.reshape(ca.jtimes(ca.vec(M), q, qd), n, n)
-    dp_dq = ca.jacobian(ca.mtimes(M, qd), q)
-    C = 0.5 * (Mdot + dp_dq - dp_dq.T)
-
-    G = ca.gradient(V_gravity, q)
-    K = ca.gradient(ca.SX(V_spring), q)
-    D = ca.hessian(ca.SX(mech.rayleigh), qd)[0]
-
-    # Virtual work: a thrust u_i along axis a_i at point r_i(q) does
-    # u_i a_i^T dr_i, i.e. the column J_ri^T a_i; a tendon of tension tau
-    # whose length changes by L(q) does -tau dL, i.e. the column -dL/dq.
-    columns = [ca.mtimes(ca.jacobian(r.position, q).T, r.axis) for r in mech.rotors]
-    columns += [-ca.gradient(ca.SX(t.length), q) for t in mech.tendons]
-    A = ca.horzcat(*columns)
-
-    x_EE = mech.ee_position
-    J_EE = ca.jacobian(x_EE, q)
-    M_kane, inertial_kane = _projected_newton_euler(mech, qdd)
-    coriolis_kane = ca.substitute(inertial_kane, qdd, ca.DM.zeros(n))
-    momentum_kane, dT_dq_kane = _body_momentum(mech)
-
-    return Terms(q=q, qd=qd, qdd=qdd, u=u, T=T, V_gravity=V_gravity, V_spring=ca.SX(V_spring), M=M, C=C,
-                 coriolis=coriolis, G=G, K=K, D=D, A=A, x_EE=x_EE, J_EE=J_EE, dT_dq=dT_dq,
-                 momentum=momentum, M_kane=M_kane, inertial_kane=inertial_kane, coriolis_kane=coriolis_kane,
-                 momentum_kane=momentum_kane, dT_dq_kane=dT_dq_kane)
+def _rate(expr: ca.SX, mech: Mechanism) -> ca.SX:
+    """d/dt of an expression of q along q' = N(q) v."""
+    return ca.jtimes(expr, mech.q, mech.qdot)
 
 
-def _body_momentum(mech: Mechanism) -> tuple[ca.SX, ca.SX]:
-    """(dT/dqd, dT/dq) as sums over bodies of reverse-mode directional
-    derivatives of the body velocities; 245 instead of 280 instructions for
-    planar4's momentum, 428 instead of 456 together with beta."""
-    q, qd = mech.q, mech.qd
-    momentum = 0
-    dT_dq = 0
-    for body in mech.bodies:
-        v = ca.jtimes(body.com, q, qd)
-        spin = ca.mtimes(ca.SX(body.inertia), body.omega)
-        momentum += ca.jtimes(body.com, q, body.mass * v, True) + ca.jtimes(body.omega, qd, spin, True)
-        dT_dq += ca.jtimes(v, q, body.mass * v, True) + ca.jtimes(body.omega, q, spin, True)
-    return momentum, dT_dq
+def _velocities(mech: Mechanism, body) -> tuple[ca.SX, ca.SX]:
+    return _rate(body.com, mech), body.omega
 
 
 def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
@@ -133,32 +83,158 @@ def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
     return ca.cross(a, b) if a.numel() == 3 else ca.SX.zeros(a.numel())
 
 
-def _projected_newton_euler(mech: Mechanism, qdd: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """(M, M qdd + C qd) as sums over bodies of Jacobian-transposed
-    Newton-Euler forces: Kane's equations for the coordinates q."""
-    q, qd = mech.q, mech.qd
-    x, xd = ca.vertcat(q, qd), ca.vertcat(qd, qdd)
+def derive(mech: Mechanism, gravity: ca.SX) -> Terms:
+    q, v = mech.q, mech.v
+    nv = v.numel()
+    vd = ca.SX.sym("vd", nv)
+    u = ca.SX.sym("u", len(mech.rotors) + len(mech.tendons))
+
+    T = 0
+    V_gravity = 0
+    for body in mech.bodies:
+        vc, w = _velocities(mech, body)
+        T += 0.5 * body.mass * ca.dot(vc, vc)
+        T += 0.5 * ca.dot(w, ca.mtimes(ca.SX(body.inertia), w))
+        V_gravity += body.mass * gravity * ca.dot(mech.up, body.com)
+    V_spring = ca.SX(mech.spring_potential)
+
+    momentum = ca.gradient(T, v)
+    M = ca.jacobian(momentum, v)
+    G = ca.gradient(_rate(ca.SX(V_gravity), mech), v)
+    K = ca.gradient(_rate(V_spring, mech), v)
+    D = ca.hessian(ca.SX(mech.rayleigh), v)[0]
+
+    # Virtual power: a thrust u_i along axis a_i at point r_i delivers
+    # scale u_i (a_i . r_i' + tau_i . omega_base) (tau_i its reaction torque
+    # per newton); a tendon of tension tau whose length changes by L(q)
+    # delivers -tau L'. A's columns are these powers per unit input, d/dv.
+    columns = []
+    for r in mech.rotors:
+        power = ca.dot(r.axis, _rate(r.position, mech))
+        if r.torque is not None:
+            power += ca.dot(r.torque, mech.base_omega)
+        columns.append(r.scale * ca.gradient(power, v))
+    columns += [-ca.gradient(_rate(ca.SX(t.length), mech), v) for t in mech.tendons]
+    A = ca.horzcat(*columns)
+
+    x_EE = mech.ee_position
+    xd_EE = _rate(x_EE, mech)
+    J_EE = ca.jacobian(xd_EE, v)
+
+    M_kane, inertial_kane = _projected_newton_euler(mech, vd)
+    coriolis_kane = ca.substitute(inertial_kane, vd, ca.DM.zeros(nv))
+    momentum_kane = _body_momentum(mech)
+
+    if mech.identity_n:
+        # Lagrange's equations hold for v = q': the Lagrangian forms, held
+        # to Kane's by `am verify`, and the Christoffel C.
+        dT_dq = ca.gradient(T, q)
+        coriolis = ca.jtimes(momentum, q, v) - dT_dq
+        Mdot = ca.reshape(ca.jtimes(ca.vec(M), q, v), nv, nv)
+        dp_dq = ca.jacobian(ca.mtimes(M, v), q)
+        C = 0.5 * (Mdot + dp_dq - dp_dq.T)
+        ct_v = _body_dT_dq(mech)
+    else:
+        coriolis = coriolis_kane
+        C = _body_coriolis_matrix(mech)
+        ct_v = _body_ct_v(mech)
+
+    return Terms(q=q, v=v, vd=vd, u=u, T=T, V_gravity=ca.SX(V_gravity), V_spring=V_spring, M=M, C=C,
+                 coriolis=coriolis, G=G, K=K, D=D, A=A, x_EE=x_EE, J_EE=J_EE, xd_EE=xd_EE, ct_v=ct_v,
+                 M_kane=M_kane, inertial_kane=inertial_kane, coriolis_kane=coriolis_kane,
+                 momentum_kane=momentum_kane)
+
+
+def _body_momentum(mech: Mechanism) -> ca.SX:
+    """dT/dv = M v as a sum over bodies of reverse-mode directional
+    derivatives of the body velocities (no Jacobian formed)."""
+    v = mech.v
+    momentum = 0
+    for body in mech.bodies:
+        vc, w = _velocities(mech, body)
+        spin = ca.mtimes(ca.SX(body.inertia), w)
+        momentum += ca.jtimes(vc, v, body.mass * vc, True) + ca.jtimes(w, v, spin, True)
+    return momentum
+
+
+def _body_dT_dq(mech: Mechanism) -> ca.SX:
+    """dT/dq (= C^T v when N = I) as a sum over bodies of reverse-mode
+    directional derivatives; 245 instead of 280 instructions for planar4's
+    momentum, 428 instead of 456 together with beta."""
+    q = mech.q
+    dT_dq = 0
+    for body in mech.bodies:
+        vc, w = _velocities(mech, body)
+        spin = ca.mtimes(ca.SX(body.inertia), w)
+        dT_dq += ca.jtimes(vc, q, body.mass * vc, True) + ca.jtimes(w, q, spin, True)
+    return dT_dq
+
+
+def _body_ct_v(mech: Mechanism) -> ca.SX:
+    """C^T v = Mdot v - C v for any C with Mdot = C + C^T, per body:
+    Mdot v = sum m (J_c'^T v_c + J_c^T J_c' v) + J_w'^T I w + J_w^T I J_w' v and
+    C v = sum m J_c^T J_c' v + J_w^T (I J_w' v + w x I w), so
+    C^T v = sum m J_c'^T v_c + J_w'^T I w - J_w^T (w x I w).
+    J'^T x is the derivative along q' = N v of J^T x at fixed x (forward over
+    reverse mode): the terms that cancel in Mdot v - C v are never formed
+    (spatial4's beta: 7,208 instructions as Mdot v - C v, fewer this way)."""
+    q, v = mech.q, mech.v
+    ct_v = 0
+    for body in mech.bodies:
+        vc, w = _velocities(mech, body)
+        inertia = ca.SX(body.inertia)
+        for velocity, weight in ((vc, body.mass * vc), (w, ca.mtimes(inertia, w))):
+            seed = ca.SX.sym("seed", velocity.numel())
+            jt_seed = ca.jtimes(velocity, v, seed, True)  # J^T seed, J = d velocity / dv (a function of q)
+            ct_v += ca.substitute(ca.jtimes(jt_seed, q, mech.qdot), seed, weight)
+        ct_v -= ca.jtimes(w, v, _cross(w, ca.mtimes(inertia, w)), True)
+    return ct_v
+
+
+def _projected_newton_euler(mech: Mechanism, vd: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """(M, M v' + C v) as sums over bodies of Jacobian-transposed
+    Newton-Euler forces: Kane's equations for the speeds v."""
+    q, v = mech.q, mech.v
+    x, xd = ca.vertcat(q, v), ca.vertcat(mech.qdot, vd)
     M = 0
     inertial = 0
     for body in mech.bodies:
-        v = ca.jtimes(body.com, q, qd)
-        J_c = ca.jacobian(body.com, q)
-        J_w = ca.jacobian(body.omega, qd)
+        vc, w = _velocities(mech, body)
+        J_c = ca.jacobian(vc, v)
+        J_w = ca.jacobian(w, v)
         inertia = ca.SX(body.inertia)
-        a = ca.jtimes(v, x, xd)
-        alpha = ca.jtimes(body.omega, x, xd)
-        moment = ca.mtimes(inertia, alpha) + _cross(body.omega, ca.mtimes(inertia, body.omega))
+        a = ca.jtimes(vc, x, xd)
+        alpha = ca.jtimes(w, x, xd)
+        moment = ca.mtimes(inertia, alpha) + _cross(w, ca.mtimes(inertia, w))
         # J^T w by reverse-mode directional derivatives: no Jacobian formed.
-        inertial += ca.jtimes(body.com, q, body.mass * a, True) + ca.jtimes(body.omega, qd, moment, True)
+        inertial += ca.jtimes(vc, v, body.mass * a, True) + ca.jtimes(w, v, moment, True)
         M += body.mass * ca.mtimes(J_c.T, J_c) + ca.mtimes(J_w.T, ca.mtimes(inertia, J_w))
     return M, inertial
+
+
+def _body_coriolis_matrix(mech: Mechanism) -> ca.SX:
+    """C = sum_b m J_c^T J_c' + J_w^T (I J_w' - [I w]x J_w): linear in v,
+    C v = the Kane bias, Mdot - 2C skew-symmetric."""
+    v = mech.v
+    nv = v.numel()
+    C = 0
+    for body in mech.bodies:
+        vc, w = _velocities(mech, body)
+        J_c = ca.jacobian(vc, v)
+        J_w = ca.jacobian(w, v)
+        inertia = ca.SX(body.inertia)
+        J_c_dot = ca.reshape(_rate(ca.vec(J_c), mech), J_c.size1(), nv)
+        J_w_dot = ca.reshape(_rate(ca.vec(J_w), mech), J_w.size1(), nv)
+        gyro = ca.skew(ca.mtimes(inertia, w)) if w.numel() == 3 else ca.SX.zeros(1, 1)
+        C += body.mass * ca.mtimes(J_c.T, J_c_dot) + ca.mtimes(J_w.T, ca.mtimes(inertia, J_w_dot) - ca.mtimes(gyro, J_w))
+    return C
 
 
 def cholesky_solve(a: ca.SX, b: ca.SX) -> ca.SX:
     """x = A^-1 b for symmetric positive definite A by Cholesky, unrolled.
 
     Straight-line code (n^3/6 multiply-adds, n square roots), no pivoting
-    or branches: the simulator's forward dynamics solve M qdd = h. A matrix
+    or branches: the simulator's forward dynamics solve M v' = h. A matrix
     that is not positive definite gives NaN, which the Rust side reports.
     """
     n = a.size1()

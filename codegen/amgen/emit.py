@@ -1,4 +1,4 @@
-"""Emit one model: C source, C header and manifest, all in memory.
+"""Emit one model: C source, C header, manifest and Rust data, all in memory.
 
 Nothing here touches generated/: emit_model returns the file contents, and
 output.py decides what to write. Output is a pure function of the geometry
@@ -10,16 +10,26 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
+import re
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 
-from . import __version__, dynamics, functions, geometry, kinematics, parameters
+from . import __version__, dynamics, functions, geometry, kinematics, parameters, rust
 
 CODEGEN_DIR = Path(__file__).resolve().parent.parent
 REPO_ROOT = CODEGEN_DIR.parent
 REGENERATE = "make codegen"
+
+
+@dataclass(frozen=True)
+class Emitted:
+    name: str
+    files: dict[str, bytes]  # file name in generated/<name>/ -> content
+    manifest: dict
 
 
 def codegen_sources_sha256() -> str:
@@ -68,17 +78,51 @@ def _function_entry(f: ca.Function) -> dict:
 
 
 def _inputs(geom: geometry.Geometry) -> list[dict]:
-    lo, hi = geom.thrust_limits
-    rotors = [{"name": r.name, "kind": "thrust", "unit": "N", "min": lo, "max": hi} for r in geom.rotors]
+    rotors = [{"name": r.name, "kind": "thrust", "unit": "N", "min": r.limits[0], "max": r.limits[1]} for r in geom.rotors]
     tendons = [{"name": t.name, "kind": "tension", "unit": "N", "min": 0.0, "max": None} for t in geom.tendons]
     return rotors + tendons
 
 
-def emit_model(geometry_path: Path) -> dict[str, bytes]:
-    """Derive and emit one model; returns {file name: content}."""
+def _structure(geom: geometry.Geometry, layout: parameters.Layout, mech: kinematics.Mechanism) -> dict:
+    """The model's structure with the parameter index of every quantity: what
+    an independent implementation (the Rust RNEA oracle) builds from."""
+    coordinate = mech.base_coordinates
+    velocity = mech.base_velocities
+    links = []
+    for link, lay in zip(geom.links, layout.links):
+        axes = []
+        for k, axis in enumerate(link.joint.axes):
+            axes.append({"axis": list(axis), "coordinate": coordinate, "velocity": velocity,
+                         "stiffness": lay["stiffness"][k], "damping": lay["damping"][k], "rest": lay["rest"][k]})
+            coordinate += 1
+            velocity += 1
+        links.append({"mass": lay["mass"], "length": lay["length"], "com": lay["com"],
+                      "inertia": lay["inertia"].as_json(), "axes": axes})
+    rotors = [{"input": i, "position": lay["position"], "axis": list(r.axis), "reaction": lay["reaction"],
+               "spin": r.spin, "thrust_scale": lay["thrust_scale"]}
+              for i, (r, lay) in enumerate(zip(geom.rotors, layout.rotors))]
+    tendons = [{"input": len(geom.rotors) + i, "angle_degrees": round(math.degrees(t.angle), 12), "offset": lay["offset"],
+                "joints": list(t.joints)}
+               for i, (t, lay) in enumerate(zip(geom.tendons, layout.tendons))]
+    return {
+        "base": geom.base, "gravity": layout.gravity, "base_mass": layout.base_mass,
+        "base_inertia": layout.base_inertia.as_json(), "base_damping": layout.base_damping,
+        "arm_mount": layout.arm_mount, "links": links, "rotors": rotors, "tendons": tendons,
+        "ee_link": geom.ee_link, "ee_offset": layout.ee_offset,
+    }
+
+
+def _work_groups(entries: list[dict]) -> dict:
+    by_name = {e["name"]: e for e in entries}
+    return {group: {key: max(by_name[n][key] for n in names) for key in ("sz_iw", "sz_w")}
+            for group, names in functions.WORK_GROUPS.items()}
+
+
+def emit_model(geometry_path: Path) -> Emitted:
+    """Derive and emit one model."""
     geom = geometry.load(geometry_path)
-    p = parameters.build(geom)
-    mech = kinematics.build(geom, p)
+    p, layout = parameters.build(geom)
+    mech = kinematics.build(geom, p, layout)
     terms = dynamics.derive(mech, p["gravity"])
     funcs = functions.build(geom.name, mech, terms, p)
 
@@ -93,6 +137,7 @@ def emit_model(geometry_path: Path) -> dict[str, bytes]:
         cg.generate(tmp + "/")
         c_src = (Path(tmp) / f"{geom.name}.c").read_text()
         h_src = (Path(tmp) / f"{geom.name}.h").read_text()
+    c_src = _internal_helpers(c_src, geom.name)
 
     c_banner = "/*\n" + "".join(f" * {line}\n" for line in banner) + " */\n"
     entries = [_function_entry(f) for f in funcs]
@@ -106,6 +151,7 @@ def emit_model(geometry_path: Path) -> dict[str, bytes]:
         "base": geom.base,
         "dimensions": {
             "nq": len(mech.coordinates),
+            "nv": len(mech.velocities),
             "nu": len(mech.rotors) + len(mech.tendons),
             "nf": mech.dim,
             "np": len(p),
@@ -113,20 +159,38 @@ def emit_model(geometry_path: Path) -> dict[str, bytes]:
             "n_rotors": len(mech.rotors),
             "n_tendons": len(mech.tendons),
             "base_coordinates": mech.base_coordinates,
+            "base_velocities": mech.base_velocities,
             "space": mech.dim,
         },
         "coordinates": mech.coordinates,
+        "velocities": mech.velocities,
+        "quaternion": mech.quaternion,
         "inputs": _inputs(geom),
         "force_axes": mech.force_axes,
         "parameters": [
             {"name": e.name, "default": e.default, "constraint": e.constraint, "unit": e.unit, "description": e.description}
             for e in p.entries
         ],
+        "structure": _structure(geom, layout, mech),
         "functions": entries,
-        "work": {key: max(e[key] for e in entries) for key in ("sz_arg", "sz_res", "sz_iw", "sz_w")},
+        "work": _work_groups(entries),
     }
-    return {
+    rust_src = rust.model_module(manifest, banner)
+    return Emitted(geom.name, {
         f"{geom.name}.c": (c_banner + c_src).encode(),
         f"{geom.name}.h": (c_banner + h_src).encode(),
+        f"{geom.name}.rs": rust_src.encode(),
         "manifest.json": (json.dumps(manifest, indent=2) + "\n").encode(),
-    }
+    }, manifest)
+
+
+# CasADi's codegen defines its runtime helpers (casadi_sq, casadi_fmax, ...)
+# with external linkage, renamed by the CASADI_PREFIX macro to
+# `<model>_sq`: nothing breaks while every model has its own prefix, but the
+# symbols leak into every binary that links the estimator. Give them
+# internal linkage; only the model's functions stay exported.
+_HELPER = re.compile(r"^(casadi_real|casadi_int|void|int) casadi_\w+\(", re.M)
+
+
+def _internal_helpers(c_src: str, name: str) -> str:
+    return _HELPER.sub(lambda m: f"static {m.group(0)}", c_src)

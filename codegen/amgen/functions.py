@@ -1,8 +1,13 @@
 """The set of functions emitted for every model, with their signatures.
 
-The Rust side (estimator/build.rs) checks each function's name, argument
-names, order and sizes against its own expectations, so a change here that
-the Rust side does not follow fails the build instead of corrupting memory.
+The order of FUNCTION_NAMES is the order of the Rust side's `FunctionId`
+(estimator/src/spec.rs), and the generated Rust table is checked against
+that file's signatures when the crate compiles, so a change here that the
+Rust side does not follow fails the build instead of corrupting memory.
+
+Work groups: every estimator owns CasADi work arrays sized for the
+functions it calls, not for the largest function of the model (the
+inspection-only C matrix needs several times what an estimate does).
 """
 
 from __future__ import annotations
@@ -17,9 +22,25 @@ from .parameters import ParameterVector
 # elimination shrinks the straight-line code the estimator runs.
 FUNCTION_OPTIONS = {"cse": True}
 
+FUNCTION_NAMES = [
+    "M", "C", "coriolis", "G", "K", "D", "A", "x_EE", "J_EE", "T", "V_gravity", "V_spring", "N",
+    "bodies", "actuators", "dynamics", "forward_dynamics", "ee_state",
+    "static_estimate", "dynamic_estimate", "arm_only_estimate", "weighted_estimate",
+    "momentum", "beta", "momentum_state", "momentum_observer",
+]
+
+# Which functions each estimator calls; `Work` (every function) is the
+# general workspace of the one-shot API.
+WORK_GROUPS = {
+    "StaticWork": ["static_estimate"],
+    "DynamicWork": ["dynamic_estimate", "arm_only_estimate", "weighted_estimate"],
+    "ObserverWork": ["momentum_state", "momentum_observer"],
+    "Work": FUNCTION_NAMES,
+}
+
 
 def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.Function]:
-    q, qd, qdd, u, P = t.q, t.qd, t.qdd, t.u, p.sym
+    q, v, vd, u, P = t.q, t.v, t.vd, t.u, p.sym
     dense = ca.densify
 
     def fn(name, inputs, outputs):
@@ -38,80 +59,84 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
     inertias = ca.horzcat(*[ca.vec(ca.SX(b.inertia)) for b in bodies])
     rotor_pos = ca.horzcat(*[r.position for r in mech.rotors])
     rotor_axis = ca.horzcat(*[r.axis for r in mech.rotors])
-    tendon_len = ca.vertcat(*[ca.SX(tn.length) for tn in mech.tendons])
+    tendon_len = ca.vertcat(*[ca.SX(tn.length) for tn in mech.tendons]) if mech.tendons else ca.SX(0, 1)
 
-    tau_static = t.G + t.K - ca.mtimes(t.A, u)
-    tau_dynamic = t.inertial_kane + ca.mtimes(t.D, qd) + tau_static
+    Au = ca.mtimes(t.A, u)
+    tau_static = t.G + t.K - Au
+    tau_dynamic = t.inertial_kane + ca.mtimes(t.D, v) + tau_static
     estimate_outputs = ("f", "gram_eigenvalues", "jtau", "gram")
     static = zip(estimate_outputs, least_squares_force(t.J_EE, tau_static))
     dynamic = zip(estimate_outputs, least_squares_force(t.J_EE, tau_dynamic))
-    h = ca.mtimes(t.A, u) - t.coriolis_kane - ca.mtimes(t.D, qd) - t.G - t.K
+    h = Au - t.coriolis_kane - ca.mtimes(t.D, v) - t.G - t.K
 
     f_ee = ca.SX.sym("f", mech.dim)
-    qdd_forward = cholesky_solve(t.M_kane, h + ca.mtimes(t.J_EE.T, f_ee))
+    vd_forward = cholesky_solve(t.M_kane, h + ca.mtimes(t.J_EE.T, f_ee))
 
     # Arm-only: the joint rows alone (base rows dropped, coupling kept), free of
     # the thrust model. Weighted: every row, scaled by the square root of its weight.
-    nb = mech.base_coordinates
+    nb = mech.base_velocities
     arm_only = zip(estimate_outputs, least_squares_force(t.J_EE[:, nb:], tau_dynamic[nb:]))
-    weights = ca.SX.sym("w", q.numel())
+    weights = ca.SX.sym("w", v.numel())
     root = ca.sqrt(weights)
     weighted = zip(estimate_outputs, least_squares_force(ca.mtimes(t.J_EE, ca.diag(root)), root * tau_dynamic))
 
     # Generalised-momentum observer (De Luca and Mattone 2005): with
-    # p = M qd and beta = G + K + D qd - dT/dq (C^T qd = dT/dq for any C with
-    # Mdot = C + C^T), pdot = A u - beta + J_EE^T f. Over a sample interval
-    # the mean external generalised force is (p_k - p_{k-1}) / dt minus the
-    # mean of A u - beta (trapezoid, with the input held over the interval);
-    # the residual follows rdot = K_O (tau_ext - r) exactly for a tau_ext
-    # constant over the interval: r_k = a r_{k-1} + (1 - a) tau, a = exp(-K_O dt).
-    # The decay a comes in as an input: the Rust side computes the
-    # exponentials once per sample period, not on every update.
-    beta = t.G + t.K + ca.mtimes(t.D, qd) - t.dT_dq_kane
+    # p = M v and beta = G + K + D v - C^T v, p' = A u - beta + J_EE^T f. Over a
+    # sample interval the mean external generalised force is (p_k - p_{k-1}) / dt
+    # minus the mean of A u - beta (trapezoid, with the input held over the
+    # interval); the residual follows r' = K_O (tau_ext - r) exactly for a
+    # tau_ext constant over the interval: r_k = a r_{k-1} + (1 - a) tau,
+    # a = exp(-K_O dt). The decay a comes in as an input: the Rust side
+    # computes the exponentials once per sample period, not on every update.
+    beta = t.G + t.K + ca.mtimes(t.D, v) - t.ct_v
+    nv = v.numel()
     u_prev = ca.SX.sym("u_prev", u.numel())
     dt = ca.SX.sym("dt")
-    decay = ca.SX.sym("decay", q.numel())
-    p_prev, drift_prev, r_prev = (ca.SX.sym(n, q.numel()) for n in ("p_prev", "drift_prev", "r_prev"))
-    drift = ca.mtimes(t.A, u) - beta
+    decay = ca.SX.sym("decay", nv)
+    p_prev, drift_prev, r_prev = (ca.SX.sym(n, nv) for n in ("p_prev", "drift_prev", "r_prev"))
+    drift = Au - beta
     drift_end = ca.mtimes(t.A, u_prev) - beta
     tau_ext = (t.momentum_kane - p_prev) / dt - 0.5 * (drift_prev + drift_end)
     residual = decay * r_prev + (1 - decay) * tau_ext
     observer = zip(estimate_outputs, least_squares_force(t.J_EE, residual))
 
-    Q, QD, QDD, U, PP = ("q", q), ("qd", qd), ("qdd", qdd), ("u", u), ("p", P)
-    return [
-        # The Euler-Lagrange terms, one function each (inspection, am terms, verify).
+    Q, V, VD, U, PP = ("q", q), ("v", v), ("vd", vd), ("u", u), ("p", P)
+    funcs = [
+        # The equations' terms, one function each (inspection, am terms, verify).
         fn("M", [Q, PP], [("M", t.M)]),
-        fn("C", [Q, QD, PP], [("C", t.C)]),
-        fn("coriolis", [Q, QD, PP], [("coriolis", t.coriolis)]),
+        fn("C", [Q, V, PP], [("C", t.C)]),
+        fn("coriolis", [Q, V, PP], [("coriolis", t.coriolis)]),
         fn("G", [Q, PP], [("G", t.G)]),
         fn("K", [Q, PP], [("K", t.K)]),
         fn("D", [PP], [("D", t.D)]),
         fn("A", [Q, PP], [("A", t.A)]),
         fn("x_EE", [Q, PP], [("x_EE", t.x_EE)]),
         fn("J_EE", [Q, PP], [("J_EE", t.J_EE)]),
-        fn("T", [Q, QD, PP], [("T", t.T)]),
+        fn("T", [Q, V, PP], [("T", t.T)]),
         fn("V_gravity", [Q, PP], [("V_gravity", t.V_gravity)]),
         fn("V_spring", [Q, PP], [("V_spring", t.V_spring)]),
+        fn("N", [Q, PP], [("N", mech.N)]),
         # Primitive kinematics, for checks independent of the derivation.
         fn("bodies", [Q, PP], [("mass", masses), ("com", coms), ("rotation", rotations), ("inertia", inertias)]),
         fn("actuators", [Q, PP], [("rotor_position", rotor_pos), ("rotor_axis", rotor_axis), ("tendon_length", tendon_len)]),
-        # Forward dynamics pieces: M qdd = h + J_EE^T f (Kane's form).
-        fn("dynamics", [Q, QD, U, PP], [("M", t.M_kane), ("h", h), ("x_EE", t.x_EE),
-                                        ("xd_EE", ca.mtimes(t.J_EE, qd)), ("J_EE", t.J_EE)]),
-        # The simulator's right-hand side: qdd by Cholesky, and the EE state the contact needs.
-        fn("forward_dynamics", [Q, QD, U, ("f", f_ee), PP], [("qdd", qdd_forward)]),
-        fn("ee_state", [Q, QD, PP], [("x_EE", t.x_EE), ("xd_EE", ca.mtimes(t.J_EE, qd))]),
+        # Forward dynamics pieces: M v' = h + J_EE^T f (Kane's form).
+        fn("dynamics", [Q, V, U, PP], [("M", t.M_kane), ("h", h), ("x_EE", t.x_EE), ("xd_EE", t.xd_EE), ("J_EE", t.J_EE)]),
+        # The simulator's right-hand side: q' = N v, v' by Cholesky.
+        fn("forward_dynamics", [Q, V, U, ("f", f_ee), PP], [("qd", mech.qdot), ("vd", vd_forward)]),
+        fn("ee_state", [Q, V, PP], [("x_EE", t.x_EE), ("xd_EE", t.xd_EE)]),
         # The paper's estimates: eq. 3 (static) and eq. 2 (dynamic, Kane's form).
         fn("static_estimate", [Q, U, PP], list(static)),
-        fn("dynamic_estimate", [Q, QD, QDD, U, PP], list(dynamic)),
-        fn("arm_only_estimate", [Q, QD, QDD, U, PP], list(arm_only)),
-        fn("weighted_estimate", [Q, QD, QDD, U, ("w", weights), PP], list(weighted)),
+        fn("dynamic_estimate", [Q, V, VD, U, PP], list(dynamic)),
+        fn("arm_only_estimate", [Q, V, VD, U, PP], list(arm_only)),
+        fn("weighted_estimate", [Q, V, VD, U, ("w", weights), PP], list(weighted)),
         # The momentum observer: its terms, its first sample, its update.
-        fn("momentum", [Q, QD, PP], [("momentum", t.momentum_kane)]),
-        fn("beta", [Q, QD, PP], [("beta", beta)]),
-        fn("momentum_state", [Q, QD, U, PP], [("momentum", t.momentum_kane), ("drift", drift)]),
-        fn("momentum_observer", [Q, QD, ("u_prev", u_prev), U, ("dt", dt), ("decay", decay), ("p_prev", p_prev),
+        fn("momentum", [Q, V, PP], [("momentum", t.momentum_kane)]),
+        fn("beta", [Q, V, PP], [("beta", beta)]),
+        fn("momentum_state", [Q, V, U, PP], [("momentum", t.momentum_kane), ("drift", drift)]),
+        fn("momentum_observer", [Q, V, ("u_prev", u_prev), U, ("dt", dt), ("decay", decay), ("p_prev", p_prev),
                                  ("drift_prev", drift_prev), ("r_prev", r_prev), PP],
            list(observer) + [("r", residual), ("momentum", t.momentum_kane), ("drift", drift)]),
     ]
+    names = [f.name().split("_", 1)[1] for f in funcs]
+    assert names == FUNCTION_NAMES, names
+    return funcs

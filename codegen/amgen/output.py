@@ -1,9 +1,12 @@
 """Put emitted files in place, or compare them with what is committed.
 
-generated/ is written only after every model has been emitted, through a
-staging directory beside it, one os.replace per file whose content changed:
-a failed run touches nothing, an unchanged file keeps its mtime (no needless
-rebuilds), and no file is ever half-written.
+The emitted set is a mapping from paths (relative to the repository, or to
+--out for generated/) to contents. Everything is written only after every
+model has been emitted, each changed file through a staging file beside it
+and one os.replace: a failed run touches nothing, an unchanged file keeps
+its mtime (no needless rebuilds), and no file is ever half-written. Model
+directories in generated/ that no geometry file produces any more are
+reported (check) or removed (generate).
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-Model = dict[str, bytes]
+Files = dict[Path, bytes]
 
 
 def _is_generated_dir(path: Path) -> bool:
@@ -22,47 +25,47 @@ def _is_generated_dir(path: Path) -> bool:
     return path.is_dir() and manifest.is_file() and b'"@generated"' in manifest.read_bytes()[:4096]
 
 
-def compare(models: dict[str, Model], out: Path) -> tuple[list[str], list[str], list[str]]:
-    """(missing, stale, extra) paths relative to out."""
+def compare(files: Files, out: Path, models: list[str]) -> tuple[list[Path], list[Path], list[Path]]:
+    """(missing, stale, extra) paths."""
     missing, stale, extra = [], [], []
-    for name, files in models.items():
-        for fname, content in files.items():
-            target = out / name / fname
-            if not target.is_file():
-                missing.append(f"{name}/{fname}")
-            elif target.read_bytes() != content:
-                stale.append(f"{name}/{fname}")
+    for target, content in files.items():
+        if not target.is_file():
+            missing.append(target)
+        elif target.read_bytes() != content:
+            stale.append(target)
+    for name in models:
         if (out / name).is_dir():
             for existing in sorted((out / name).iterdir()):
-                if existing.name not in files:
-                    extra.append(f"{name}/{existing.name}")
+                if existing not in files:
+                    extra.append(existing)
     if out.is_dir():
         for d in sorted(out.iterdir()):
             if d.is_dir() and d.name not in models and not d.name.startswith("."):
-                extra.append(f"{d.name}/")
+                extra.append(d)
     return missing, stale, extra
 
 
-def write(models: dict[str, Model], out: Path) -> list[str]:
-    """Bring out/ in line with models; returns the changed paths."""
+def write(files: Files, out: Path, models: list[str]) -> list[Path]:
+    """Bring the tree in line with `files`; returns the changed paths."""
     out.mkdir(parents=True, exist_ok=True)
-    missing, stale, extra = compare(models, out)
+    missing, stale, extra = compare(files, out, models)
     changed = missing + stale
-    staging = Path(tempfile.mkdtemp(prefix=".tmp-", dir=out))
+    staged = []
     try:
-        for rel in changed:
-            name, fname = rel.split("/", 1)
-            staged = staging / rel
-            staged.parent.mkdir(parents=True, exist_ok=True)
-            staged.write_bytes(models[name][fname])
-        for rel in changed:
-            target = out / rel
+        for target in changed:
             target.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(staging / rel, target)
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.tmp-", dir=target.parent)
+            with os.fdopen(fd, "wb") as f:
+                f.write(files[target])
+            os.chmod(tmp, 0o644)
+            staged.append((Path(tmp), target))
+        for tmp, target in staged:
+            os.replace(tmp, target)
+        staged = []
     finally:
-        shutil.rmtree(staging, ignore_errors=True)
-    for rel in extra:
-        path = out / rel.rstrip("/")
+        for tmp, _ in staged:
+            tmp.unlink(missing_ok=True)
+    for path in extra:
         if path.is_dir():
             if not _is_generated_dir(path):
                 raise SystemExit(f"error: {path} is not a generated model directory; remove it by hand")
@@ -72,11 +75,10 @@ def write(models: dict[str, Model], out: Path) -> list[str]:
     return changed + extra
 
 
-def diff(models: dict[str, Model], out: Path, rel: str, max_lines: int = 40) -> str:
-    name, fname = rel.split("/", 1)
-    old = (out / rel).read_text(errors="replace").splitlines(keepends=True)
-    new = models[name][fname].decode(errors="replace").splitlines(keepends=True)
-    lines = list(difflib.unified_diff(old, new, f"committed/{rel}", f"regenerated/{rel}"))
+def diff(files: Files, target: Path, label: str, max_lines: int = 40) -> str:
+    old = target.read_text(errors="replace").splitlines(keepends=True)
+    new = files[target].decode(errors="replace").splitlines(keepends=True)
+    lines = list(difflib.unified_diff(old, new, f"committed/{label}", f"regenerated/{label}"))
     if len(lines) > max_lines:
         lines = lines[:max_lines] + [f"... ({len(lines) - max_lines} more diff lines)\n"]
     return "".join(lines)

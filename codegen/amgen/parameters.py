@@ -3,6 +3,13 @@
 Every number of a geometry file becomes one entry of the parameter vector p
 that each generated function takes as its last argument, so a user changes a
 mass or a stiffness without regenerating. The file supplies the defaults.
+
+Sparsity is structure: a component of a geometric vector (centre of mass,
+arm mount, rotor position, end-effector offset) written as 0 in the file,
+and the products of inertia of a body whose file gives only the diagonal,
+are structural zeros that the generated code drops; every other number is
+a parameter. So the default spatial4 links, whose centres of mass lie on
+their backbones, pay nothing for lateral offsets they do not have.
 """
 
 from __future__ import annotations
@@ -11,7 +18,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from .geometry import Geometry
+from .geometry import Geometry, Inertia, base_damping_labels
+
+AXES = "xyz"
 
 
 @dataclass(frozen=True)
@@ -24,52 +33,145 @@ class Parameter:
 
 
 class ParameterVector:
-    """Ordered parameters and the symbolic vector they map to."""
+    """Ordered parameters, the symbolic vector they map to, and where each
+    geometric quantity of the model lives in it (for the manifest)."""
 
-    def __init__(self, entries: list[Parameter]):
-        names = [e.name for e in entries]
-        duplicates = {n for n in names if names.count(n) > 1}
-        if duplicates:
-            raise ValueError(f"duplicate parameter names: {sorted(duplicates)}")
-        self.entries = entries
-        self.sym = ca.SX.sym("p", len(entries))
-        self._index = {e.name: i for i, e in enumerate(entries)}
+    def __init__(self):
+        self.entries: list[Parameter] = []
+        self._index: dict[str, int] = {}
+        self.sym: ca.SX | None = None
+
+    def add(self, name: str, default: float, constraint: str, unit: str, description: str) -> int:
+        if name in self._index:
+            raise ValueError(f"duplicate parameter name {name!r}")
+        self._index[name] = len(self.entries)
+        self.entries.append(Parameter(name, default, constraint, unit, description))
+        return self._index[name]
+
+    def freeze(self) -> None:
+        self.sym = ca.SX.sym("p", len(self.entries))
+
+    def index(self, name: str) -> int:
+        return self._index[name]
 
     def __getitem__(self, name: str) -> ca.SX:
         return self.sym[self._index[name]]
+
+    def at(self, index: int | None) -> ca.SX:
+        """The parameter at `index`, or a structural zero for None."""
+        return ca.SX(0) if index is None else self.sym[index]
+
+    def vec(self, indices: list[int | None]) -> ca.SX:
+        return ca.vertcat(*[self.at(i) for i in indices])
 
     def __len__(self) -> int:
         return len(self.entries)
 
 
-def coordinate_names(geometry: Geometry) -> list[str]:
-    base = ["x", "y", "theta"]
-    return base + [f"q{i + 1}" for i in range(geometry.n_links)]
+@dataclass(frozen=True)
+class InertiaIndices:
+    """Parameter indices of an inertia: diagonal, then xy, xz, yz (None: structural zero)."""
+
+    xx: int | None
+    yy: int | None
+    zz: int
+    xy: int | None
+    xz: int | None
+    yz: int | None
+
+    def matrix(self, p: ParameterVector) -> ca.SX:
+        a = p.at
+        return ca.vertcat(
+            ca.horzcat(a(self.xx), a(self.xy), a(self.xz)),
+            ca.horzcat(a(self.xy), a(self.yy), a(self.yz)),
+            ca.horzcat(a(self.xz), a(self.yz), a(self.zz)),
+        )
+
+    def as_json(self) -> dict:
+        return {k: getattr(self, k) for k in ("xx", "yy", "zz", "xy", "xz", "yz")}
 
 
-def build(geometry: Geometry) -> ParameterVector:
+@dataclass(frozen=True)
+class Layout:
+    """Where every geometric quantity sits in the parameter vector."""
+
+    gravity: int
+    base_mass: int
+    base_inertia: InertiaIndices
+    base_damping: list[int]
+    arm_mount: list[int | None]
+    links: list[dict]
+    rotors: list[dict]
+    tendons: list[dict]
+    ee_offset: list[int | None]
+
+
+def _vector(p: ParameterVector, prefix: str, values, unit: str, what: str, dim: int) -> list[int | None]:
+    """Components of a geometric vector: non-zero ones become parameters `<prefix>_<axis>`."""
+    out: list[int | None] = []
+    for axis, value in zip(AXES[:dim], values):
+        out.append(None if value == 0.0 else p.add(f"{prefix}_{axis}", value, "finite", unit, f"{what}, {axis} component"))
+    return out + [None] * (3 - dim)
+
+
+def _inertia(p: ParameterVector, prefix: str, inertia: Inertia, planar: bool, what: str) -> InertiaIndices:
+    m = inertia.matrix
+    if planar:
+        zz = p.add(prefix, m[2][2], "positive", "kg m^2", f"moment of inertia of {what} about its centre of mass")
+        return InertiaIndices(None, None, zz, None, None, None)
+    diag = [p.add(f"{prefix}_{a}{a}", m[k][k], "positive", "kg m^2", f"{what}: inertia about its centre of mass, {a}{a}")
+            for k, a in enumerate(AXES)]
+    off = [None, None, None]
+    if inertia.full:
+        for slot, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
+            name = f"{AXES[i]}{AXES[j]}"
+            off[slot] = p.add(f"{prefix}_{name}", m[i][j], "finite", "kg m^2", f"{what}: product of inertia {name}")
+    return InertiaIndices(diag[0], diag[1], diag[2], *off)
+
+
+def build(geometry: Geometry) -> tuple[ParameterVector, Layout]:
     g = geometry
-    entries = [
-        Parameter("gravity", g.gravity, "nonnegative", "m/s^2", "gravitational acceleration, along -y"),
-        Parameter("base_mass", g.base_mass, "positive", "kg", "base mass"),
-        Parameter("base_inertia", g.base_inertia, "positive", "kg m^2", "base moment of inertia about its centre of mass"),
-    ]
-    units = {"x": "N s/m", "y": "N s/m", "theta": "N m s/rad"}
-    for coord, value in zip(coordinate_names(g)[:3], g.base_damping):
-        entries.append(Parameter(f"base_damping_{coord}", value, "nonnegative", units[coord], f"viscous damping on the base coordinate {coord}"))
-    for axis, value in zip("xy", g.arm_mount):
-        entries.append(Parameter(f"arm_mount_{axis}", value, "finite", "m", f"joint 1 in the base frame, {axis} component"))
-    entries.append(Parameter("rotor_arm", g.rotor_arm, "positive", "m", "distance r_b of each rotor from the base centre of mass"))
-    entries.append(Parameter("tendon_radius", g.tendon_radius, "positive", "m", "distance r_t of the tendons from the backbone"))
+    planar, dim = g.planar, g.dim
+    p = ParameterVector()
+    gravity = p.add("gravity", g.gravity, "nonnegative", "m/s^2", "gravitational acceleration, along minus the up axis")
+    base_mass = p.add("base_mass", g.base_mass, "positive", "kg", "base mass")
+    base_inertia = _inertia(p, "base_inertia", g.base_inertia, planar, "the base")
+    labels = base_damping_labels(g.base)
+    units = ["N s/m"] * (2 if planar else 3) + ["N m s/rad"] * (1 if planar else 3)
+    base_damping = [p.add(f"base_damping_{label}", value, "nonnegative", unit, f"viscous damping on the base velocity {label}")
+                    for label, value, unit in zip(labels, g.base_damping, units)]
+    arm_mount = _vector(p, "arm_mount", g.arm_mount, "m", "joint 1 in the base frame", dim)
+
+    rotors = []
+    for r in g.rotors:
+        rotors.append({
+            "position": _vector(p, f"{r.name}_position", r.position, "m", f"rotor {r.name} in the base frame", dim),
+            "reaction": None if r.reaction == 0.0 else p.add(
+                f"{r.name}_reaction", r.reaction, "nonnegative", "m", f"reaction-torque coefficient of rotor {r.name}"),
+            "thrust_scale": p.add(f"{r.name}_thrust_scale", r.thrust_scale, "positive", "1",
+                                  f"thrust rotor {r.name} produces per newton commanded"),
+        })
+    tendons = [{"offset": p.add(f"{t.name}_offset", t.offset, "positive", "m", f"distance of tendon {t.name} from the backbone")}
+               for t in g.tendons]
+
+    links = []
     for i, link in enumerate(g.links, start=1):
-        entries += [
-            Parameter(f"link{i}_mass", link.mass, "positive", "kg", f"mass of link {i}"),
-            Parameter(f"link{i}_length", link.length, "positive", "m", f"length of link {i}, joint to joint"),
-            Parameter(f"link{i}_com", link.com, "finite", "m", f"distance from joint {i} to the centre of mass of link {i}"),
-            Parameter(f"link{i}_inertia", link.inertia, "nonnegative", "kg m^2", f"moment of inertia of link {i} about its centre of mass"),
-            Parameter(f"joint{i}_stiffness", link.stiffness, "nonnegative", "N m/rad", f"spring stiffness of joint {i}"),
-            Parameter(f"joint{i}_damping", link.damping, "nonnegative", "N m s/rad", f"viscous damping of joint {i}"),
-            Parameter(f"joint{i}_rest", link.rest, "finite", "rad", f"spring rest angle of joint {i}"),
-        ]
-    entries.append(Parameter("ee_extension", g.ee_extension, "finite", "m", f"end-effector distance beyond the far end of link {g.ee_link + 1}"))
-    return ParameterVector(entries)
+        entry = {
+            "mass": p.add(f"link{i}_mass", link.mass, "positive", "kg", f"mass of link {i}"),
+            "length": p.add(f"link{i}_length", link.length, "positive", "m", f"length of link {i}, joint to joint"),
+            "com": _vector(p, f"link{i}_com", link.com, "m", f"centre of mass of link {i} in its frame", dim),
+            "inertia": _inertia(p, f"link{i}_inertia", link.inertia, planar, f"link {i}"),
+            "stiffness": [], "damping": [], "rest": [],
+        }
+        single = len(link.joint.names) == 1
+        for k, coord in enumerate(link.joint.names):
+            prefix = f"joint{i}" if single else coord
+            where = f"joint {i}" if single else f"joint {i}, axis {coord}"
+            entry["stiffness"].append(p.add(f"{prefix}_stiffness", link.joint.stiffness[k], "nonnegative", "N m/rad", f"spring stiffness of {where}"))
+            entry["damping"].append(p.add(f"{prefix}_damping", link.joint.damping[k], "nonnegative", "N m s/rad", f"viscous damping of {where}"))
+            entry["rest"].append(p.add(f"{prefix}_rest", link.joint.rest[k], "finite", "rad", f"spring rest angle of {where}"))
+        links.append(entry)
+    ee_offset = _vector(p, "ee_offset", g.ee_offset, "m", f"end effector from the far end of link {g.ee_link + 1}, in its frame", dim)
+    p.freeze()
+    layout = Layout(gravity, base_mass, base_inertia, base_damping, arm_mount, links, rotors, tendons, ee_offset)
+    return p, layout

@@ -1,6 +1,8 @@
 """The closed forms behind the estimates must agree with numpy: the extreme
 singular values of J^T (also at rank deficiency, where a wrong branch would
-divide by zero) and the least-squares force pinv(J^T) tau."""
+divide by zero), the least-squares force pinv(J^T) tau, and the unrolled
+Cholesky solve of the forward dynamics (also its NaN for a matrix that is
+not positive definite, which the Rust side reports)."""
 
 import unittest
 
@@ -62,10 +64,6 @@ class SingularValues(unittest.TestCase):
             np.testing.assert_array_equal(got, [0.0, 0.0])
 
 
-if __name__ == "__main__":
-    unittest.main()
-
-
 class CholeskySolve(unittest.TestCase):
     def test_matches_numpy(self):
         from amgen.dynamics import cholesky_solve
@@ -86,3 +84,7 @@ class CholeskySolve(unittest.TestCase):
         A, b = ca.SX.sym("A", 2, 2), ca.SX.sym("b", 2)
         f = ca.Function("x", [A, b], [cholesky_solve(A, b)])
         self.assertTrue(np.isnan(np.array(f(np.array([[1.0, 0.0], [0.0, -1.0]]), np.ones(2)))).any())
+
+
+if __name__ == "__main__":
+    unittest.main()

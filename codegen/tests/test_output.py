@@ -71,6 +71,17 @@ class Output(unittest.TestCase):
         self.assertNotEqual(header.read_bytes(), edited)
         self.run_ok("check")
 
+    def test_registry_and_rust_data_are_emitted_and_readable(self):
+        self.run_ok("generate")
+        registry = (self.out / "models.rs").read_text()
+        self.assertIn('pub mod planar2 {\n    include!("planar2/planar2.rs");', registry)
+        self.assertIn('pub const MODEL_NAMES: [&str; 1] = ["planar2"];', registry)
+        data = (self.out / "planar2" / "planar2.rs").read_text()
+        self.assertIn("pub const NV: usize = 5;", data)
+        for f in self.out.rglob("*"):
+            if f.is_file():
+                self.assertEqual(f.stat().st_mode & 0o777, 0o644, f"{f} must be readable by everyone")
+
     def test_removed_model_is_reported_then_removed(self):
         self.run_ok("generate")
         shutil.copy(MODELS / "planar4.toml", self.models)

@@ -26,40 +26,62 @@ const OUT: usize = 17;
 const ROUNDS: usize = 301;
 const CALLS_PER_ROUND: usize = 2_000;
 
-struct Inputs<const NQ: usize, const NU: usize> {
+struct Inputs<const NQ: usize, const NV: usize, const NU: usize> {
     q: Vec<SVector<f64, NQ>>,
-    qd: Vec<SVector<f64, NQ>>,
-    qdd: Vec<SVector<f64, NQ>>,
+    v: Vec<SVector<f64, NV>>,
+    vd: Vec<SVector<f64, NV>>,
     u: Vec<SVector<f64, NU>>,
 }
 
-fn inputs<const NQ: usize, const NU: usize>() -> Inputs<NQ, NU> {
+/// Seeded random states; a unit quaternion where the model has one (the C
+/// called directly gets the same normalised configurations).
+fn inputs<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+) -> Inputs<NQ, NV, NU> {
     let mut rng = rand::rngs::StdRng::seed_from_u64(SEED);
-    let mut vector = |scale: f64| SVector::<f64, NQ>::from_fn(|_, _| scale * (rng.random::<f64>() * 2.0 - 1.0));
-    let q = (0..STATES).map(|_| vector(1.0)).collect();
-    let qd = (0..STATES).map(|_| vector(2.0)).collect();
-    let qdd = (0..STATES).map(|_| vector(5.0)).collect();
+    let mut uniform = |scale: f64| scale * (rng.random::<f64>() * 2.0 - 1.0);
+    let q = (0..STATES)
+        .map(|_| {
+            let mut q = SVector::<f64, NQ>::from_fn(|_, _| uniform(1.0));
+            if let Some(i) = G::QUATERNION {
+                let quat = q.fixed_rows::<4>(i).normalize();
+                q.fixed_rows_mut::<4>(i).copy_from(&quat);
+            }
+            q
+        })
+        .collect();
+    let v = (0..STATES).map(|_| SVector::from_fn(|_, _| uniform(2.0))).collect();
+    let vd = (0..STATES).map(|_| SVector::from_fn(|_, _| uniform(5.0))).collect();
     let mut rng = rand::rngs::StdRng::seed_from_u64(SEED + 1);
     let u = (0..STATES).map(|_| SVector::<f64, NU>::from_fn(|_, _| 3.0 * rng.random::<f64>())).collect();
-    Inputs { q, qd, qdd, u }
+    Inputs { q, v, vd, u }
 }
 
 /// What a C caller does: fill the pointer arrays, call, read the outputs.
+/// `extra` are the outputs after the four of an estimate (the observer's
+/// residual, momentum and drift).
 fn c_direct<W: WorkArrays, const NF: usize>(
     eval: estimator::generated::CasadiEval,
     work: &mut W,
     inputs: &[&[f64]],
     out: &mut [f64; OUT],
+    extra: &mut [&mut [f64]],
 ) -> i32 {
-    let mut arg = [std::ptr::null::<f64>(); 8];
+    let mut arg = [std::ptr::null::<f64>(); 12];
     for (slot, buf) in arg.iter_mut().zip(inputs) {
         *slot = buf.as_ptr();
     }
     // f (NF), gram_eigenvalues (2), jtau (NF), gram (NF x NF), back to back.
     let base = out.as_mut_ptr();
+    let mut res = [std::ptr::null_mut::<f64>(); 8];
     // SAFETY: `out` holds all four outputs (asserted NF * (NF + 2) + 2 <= OUT).
-    let res = unsafe { [base, base.add(NF), base.add(NF + 2), base.add(2 * NF + 2)] };
+    unsafe {
+        res[..4].copy_from_slice(&[base, base.add(NF), base.add(NF + 2), base.add(2 * NF + 2)]);
+    }
+    for (slot, buf) in res[4..].iter_mut().zip(extra.iter_mut()) {
+        *slot = buf.as_mut_ptr();
+    }
     let (iw, w) = work.arrays();
+    // SAFETY: every buffer has the length the function's signature gives.
     unsafe { eval(arg.as_ptr(), res.as_ptr(), iw.as_mut_ptr(), w.as_mut_ptr(), 0) }
 }
 
@@ -110,15 +132,21 @@ fn interleaved(a: &mut impl FnMut(), b: &mut impl FnMut()) -> (f64, f64, f64) {
     (median(&mut ta), median(&mut tb), median(&mut ratio))
 }
 
-fn bench_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+fn bench_model<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
     crit: &mut Criterion,
     rows: &mut Vec<Row>,
 ) {
     assert!(NF * (NF + 2) + 2 <= OUT, "the output buffer is too small for NF = {NF}");
-    let data = inputs::<NQ, NU>();
-    let model = Model::<G, NQ, NU, NF>::with_defaults();
+    let data = inputs::<G, NQ, NV, NU, NF>();
+    let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
     let p = model.params().as_slice().to_vec();
-    let mut ws = Workspace::<G, NQ, NU, NF>::new();
+    let mut ws = Workspace::<G, NQ, NV, NU, NF>::new();
     let mut work = G::Work::default();
     let mut out = [0.0; OUT];
     let (mut i, mut j) = (0, 0);
@@ -131,7 +159,7 @@ fn bench_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, 
         || {
             i = (i + 1) % STATES;
             let ins = [data.q[i].as_slice(), data.u[i].as_slice(), &p];
-            black_box(c_direct::<_, NF>(static_c, &mut work, black_box(&ins), &mut out));
+            black_box(c_direct::<_, NF>(static_c, &mut work, black_box(&ins), &mut out, &mut []));
             black_box(out[0]);
         },
         || {
@@ -149,16 +177,62 @@ fn bench_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, 
         format!("{}_dynamic_estimate", G::NAME),
         || {
             i = (i + 1) % STATES;
-            let ins = [data.q[i].as_slice(), data.qd[i].as_slice(), data.qdd[i].as_slice(), data.u[i].as_slice(), &p];
-            black_box(c_direct::<_, NF>(dynamic_c, &mut work, black_box(&ins), &mut out));
+            let ins = [data.q[i].as_slice(), data.v[i].as_slice(), data.vd[i].as_slice(), data.u[i].as_slice(), &p];
+            black_box(c_direct::<_, NF>(dynamic_c, &mut work, black_box(&ins), &mut out, &mut []));
             black_box(out[0]);
         },
         || {
             j = (j + 1) % STATES;
-            let (q, qd, qdd, u) = (&data.q[j], &data.qd[j], &data.qdd[j], &data.u[j]);
+            let (q, v, vd, u) = (&data.q[j], &data.v[j], &data.vd[j], &data.u[j]);
             black_box(
-                estimator::dynamic_estimate(&model, &mut ws, black_box(q), black_box(qd), black_box(qdd), black_box(u))
+                estimator::dynamic_estimate(&model, &mut ws, black_box(q), black_box(v), black_box(vd), black_box(u))
                     .unwrap(),
+            );
+        },
+    );
+
+    // One observer update: the generated observer step called directly
+    // (with the previous sample's momentum, drift and residual carried over
+    // as a C caller would) against MomentumObserver::update.
+    let observer_c = G::function(FunctionId::MomentumObserver).eval;
+    let mut observer = MomentumObserver::new(model, 10.0).unwrap();
+    let decay = SVector::<f64, NV>::repeat((-2.0 * std::f64::consts::PI * 10.0 * 1e-3).exp());
+    let (mut p_prev, mut drift_prev, mut r_prev) =
+        (SVector::<f64, NV>::zeros(), SVector::<f64, NV>::zeros(), SVector::<f64, NV>::zeros());
+    let (mut r, mut momentum, mut drift) =
+        (SVector::<f64, NV>::zeros(), SVector::<f64, NV>::zeros(), SVector::<f64, NV>::zeros());
+    let (mut t1, mut t2) = (0.0, 0.0);
+    compare(
+        crit,
+        rows,
+        format!("{}_observer_update", G::NAME),
+        || {
+            i = (i + 1) % STATES;
+            let ins = [
+                data.q[i].as_slice(),
+                data.v[i].as_slice(),
+                data.u[(i + 1) % STATES].as_slice(),
+                data.u[i].as_slice(),
+                &[1e-3],
+                decay.as_slice(),
+                p_prev.as_slice(),
+                drift_prev.as_slice(),
+                r_prev.as_slice(),
+                &p,
+            ];
+            let mut extra = [r.as_mut_slice(), momentum.as_mut_slice(), drift.as_mut_slice()];
+            black_box(c_direct::<_, NF>(observer_c, &mut work, black_box(&ins), &mut out, &mut extra));
+            (p_prev, drift_prev, r_prev) = (momentum, drift, r);
+            black_box(out[0]);
+        },
+        || {
+            j = (j + 1) % STATES;
+            t1 += 1e-3;
+            black_box(
+                observer
+                    .update(t1, black_box(&data.q[j]), black_box(&data.v[j]), black_box(&data.u[j]))
+                    .unwrap()
+                    .copied(),
             );
         },
     );
@@ -168,27 +242,26 @@ fn bench_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, 
     // per sample). Interleaved timing gives their ratio.
     let mut dynamic = DynamicEstimator::new(model);
     let mut observer = MomentumObserver::new(model, 10.0).unwrap();
-    let (mut t1, mut t2) = (0.0, 0.0);
     compare(
         crit,
         rows,
         format!("{}_update_dynamic_vs_momentum", G::NAME),
         || {
             i = (i + 1) % STATES;
-            t1 += 1e-3;
+            t2 += 1e-3;
             black_box(
                 dynamic
-                    .update(t1, black_box(&data.q[i]), black_box(&data.qd[i]), black_box(&data.u[i]))
+                    .update(t2, black_box(&data.q[i]), black_box(&data.v[i]), black_box(&data.u[i]))
                     .unwrap()
                     .copied(),
             );
         },
         || {
             j = (j + 1) % STATES;
-            t2 += 1e-3;
+            t1 += 1e-3;
             black_box(
                 observer
-                    .update(t2, black_box(&data.q[j]), black_box(&data.qd[j]), black_box(&data.u[j]))
+                    .update(t1, black_box(&data.q[j]), black_box(&data.v[j]), black_box(&data.u[j]))
                     .unwrap()
                     .copied(),
             );
@@ -200,8 +273,8 @@ fn main() {
     let mut crit = Criterion::default().configure_from_args();
     let mut rows = Vec::new();
     macro_rules! bench {
-        ($name:ident, $ty:ty, $nq:literal, $nu:literal, $nf:literal) => {
-            bench_model::<$ty, $nq, $nu, $nf>(&mut crit, &mut rows);
+        ($name:ident, $ty:ty, $nq:literal, $nv:literal, $nu:literal, $nf:literal) => {
+            bench_model::<$ty, $nq, $nv, $nu, $nf>(&mut crit, &mut rows);
         };
     }
     estimator::for_each_model!(bench);

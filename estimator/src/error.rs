@@ -4,31 +4,114 @@ use core::fmt;
 /// cause and carry the offending value; no function of this crate panics on
 /// bad input or returns NaN silently.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum Error {
     /// An input holds NaN or an infinity: `field` is the argument (`"q"`,
-    /// `"qd"`, `"qdd"`, `"u"`, `"f"`, `"t"`), `index` the element.
-    NonFinite { field: &'static str, index: usize, value: f64 },
+    /// `"v"`, `"vd"`, `"u"`, `"f"`, `"t"`), `index` the element.
+    NonFinite {
+        /// The argument.
+        field: &'static str,
+        /// The element.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// The attitude quaternion in `field` has a norm off 1 by more than
+    /// [`crate::QUATERNION_TOLERANCE`] (within it, it is normalised).
+    QuaternionNotUnit {
+        /// The argument.
+        field: &'static str,
+        /// The quaternion's norm.
+        norm: f64,
+    },
     /// A tendon tension is negative: a tendon can only pull.
-    NegativeTension { input: &'static str, index: usize, value: f64 },
+    NegativeTension {
+        /// The input's name.
+        input: &'static str,
+        /// Its index in u.
+        index: usize,
+        /// Its value [N].
+        value: f64,
+    },
     /// A least-squares weight is negative.
-    NegativeWeight { index: usize, value: f64 },
+    NegativeWeight {
+        /// The row.
+        index: usize,
+        /// The weight.
+        value: f64,
+    },
     /// A filter or observer bandwidth is not finite and positive [Hz].
-    InvalidBandwidth { index: usize, value: f64 },
+    InvalidBandwidth {
+        /// The channel.
+        index: usize,
+        /// The bandwidth [Hz].
+        value: f64,
+    },
     /// A sample's time is not after the previous one (dt <= 0).
-    TimeNotIncreasing { previous: f64, current: f64 },
+    TimeNotIncreasing {
+        /// The previous sample's time [s].
+        previous: f64,
+        /// This sample's time [s].
+        current: f64,
+    },
+    /// A sample interval is far shorter than the recent median: differencing
+    /// the speeds over it would amplify their noise by median / dt. The
+    /// sample is not used; the next one is differenced against the last
+    /// accepted sample.
+    IrregularInterval {
+        /// The interval the caller's time stamps give [s].
+        dt: f64,
+        /// The median of the recent intervals [s].
+        median: f64,
+    },
     /// A parameter violates its constraint (e.g. a mass that is not positive).
-    InvalidParameter { name: &'static str, value: f64, requirement: &'static str },
+    InvalidParameter {
+        /// The parameter's name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        requirement: &'static str,
+    },
+    /// An inertia is not a rigid body's: not positive definite, or a
+    /// principal moment exceeds the sum of the other two.
+    NonPhysicalInertia {
+        /// A parameter of the inertia (its zz entry).
+        parameter: &'static str,
+    },
     /// No parameter of the model has the name given to `Parameters::set`.
     UnknownParameter,
-    /// The pseudo-inverse tolerance must be finite and in [0, 1).
-    InvalidTolerance { value: f64 },
+    /// A numerical tolerance must be finite and in range.
+    InvalidTolerance {
+        /// The value given.
+        value: f64,
+    },
     /// Generated code returned a non-zero status.
-    GeneratedCode { function: &'static str, status: i32 },
+    GeneratedCode {
+        /// The function.
+        function: &'static str,
+        /// Its status.
+        status: i32,
+    },
     /// A buffer handed to a generated function has the wrong length.
-    ArgumentSize { function: &'static str, argument: usize, expected: usize, got: usize },
+    ArgumentSize {
+        /// The function.
+        function: &'static str,
+        /// The argument (inputs first, then outputs; `usize::MAX` for the counts).
+        argument: usize,
+        /// The length it needs.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
     /// Generated code produced NaN or an infinity from finite inputs
     /// (overflow, or a configuration where the formula breaks down).
-    NonFiniteResult { function: &'static str, index: usize },
+    NonFiniteResult {
+        /// The function.
+        function: &'static str,
+        /// The output element.
+        index: usize,
+    },
 }
 
 impl fmt::Display for Error {
@@ -37,6 +120,11 @@ impl fmt::Display for Error {
             Error::NonFinite { field, index, value } => {
                 write!(f, "{field}[{index}] is {value}, expected a finite number")
             }
+            Error::QuaternionNotUnit { field, norm } => write!(
+                f,
+                "the attitude quaternion in {field} has norm {norm}, more than {} from 1",
+                crate::QUATERNION_TOLERANCE
+            ),
             Error::NegativeTension { input, index, value } => {
                 write!(f, "tendon tension {input} (u[{index}]) is {value} N: a tendon can only pull (tension >= 0)")
             }
@@ -49,13 +137,21 @@ impl fmt::Display for Error {
                 "time must increase strictly: t = {current} s follows t = {previous} s (dt = {} s)",
                 current - previous
             ),
+            Error::IrregularInterval { dt, median } => write!(
+                f,
+                "sample interval dt = {dt} s is under 1/{} of the recent median {median} s; the sample was skipped",
+                crate::timing::SHORT_INTERVAL_FACTOR
+            ),
             Error::InvalidParameter { name, value, requirement } => {
                 write!(f, "parameter {name} = {value} must be {requirement}")
             }
+            Error::NonPhysicalInertia { parameter } => write!(
+                f,
+                "the inertia that {parameter} belongs to is not a rigid body's (not positive definite, or a moment \
+                 exceeds the sum of the other two)"
+            ),
             Error::UnknownParameter => write!(f, "unknown parameter name"),
-            Error::InvalidTolerance { value } => {
-                write!(f, "pseudo-inverse tolerance {value} must be finite and in [0, 1)")
-            }
+            Error::InvalidTolerance { value } => write!(f, "tolerance {value} is not finite and in range"),
             Error::GeneratedCode { function, status } => {
                 write!(f, "generated function {function} returned status {status}")
             }

@@ -2,96 +2,211 @@
 //!
 //! * static (paper eq. 3): all velocities and accelerations zero,
 //!   tau_ext = G(q) + K(q) - A(q) u;
-//! * dynamic (paper eq. 2): tau_ext = M qdd + C qd + D qd + G + K - A u.
+//! * dynamic (paper eq. 2): tau_ext = M v' + C v + D v + G + K - A u.
 //!
 //! Both allocate nothing: inputs are checked, the generated code runs on
-//! stack buffers and the workspace's work arrays.
+//! stack buffers and work arrays sized for it.
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 
 use crate::filter::Decay;
-use crate::pinv::{self, Estimate, Solved};
+use crate::generated::WorkArrays;
+use crate::pinv::{self, Estimate};
 use crate::spec::FunctionId;
+use crate::timing::{Interval, IntervalMonitor};
 use crate::{validate, Error, GeneratedModel, Model, Parameters, Workspace};
 
+/// Evaluates estimate function `id` of model `G` with `work`.
 #[inline(always)]
-fn solve<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize, const I: usize>(
-    model: &Model<G, NQ, NU, NF>,
-    ws: &mut Workspace<G, NQ, NU, NF>,
+fn solve<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    W: WorkArrays,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+    const I: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    work: &mut W,
     id: FunctionId,
     inputs: [&[f64]; I],
 ) -> Result<Estimate<NF>, Error> {
-    let mut s = Solved::<NF> {
-        full_rank: SVector::zeros(),
-        gram_eigenvalues: [0.0; 2],
-        jtau: SVector::zeros(),
-        gram: SMatrix::zeros(),
-    };
-    ws.call(
-        id,
-        inputs,
-        [s.full_rank.as_mut_slice(), &mut s.gram_eigenvalues, s.jtau.as_mut_slice(), s.gram.as_mut_slice()],
-    )?;
-    pinv::estimate(id.signature().name, &s, model.pinv_rcond())
+    pinv::solve(G::function(id), work, inputs, model.thresholds())
 }
 
 /// Static estimate (paper eq. 3): the end-effector force that balances
 /// gravity, the joint springs and the inputs at configuration q, ignoring
 /// every velocity and acceleration.
 ///
-/// * `q`: generalised coordinates (dim NQ) [m, rad]
+/// * `q`: generalised coordinates (dim NQ) [m, rad; a unit quaternion for a spatial base]
 /// * `u`: inputs (dim NU) [N]: rotor thrusts, then tendon tensions (>= 0)
-pub fn static_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    model: &Model<G, NQ, NU, NF>,
-    ws: &mut Workspace<G, NQ, NU, NF>,
+pub fn static_estimate<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    ws: &mut Workspace<G, NQ, NV, NU, NF>,
     q: &SVector<f64, NQ>,
     u: &SVector<f64, NU>,
 ) -> Result<Estimate<NF>, Error> {
-    validate::finite("q", q.as_slice())?;
-    validate::input::<G, NQ, NU, NF>(u.as_slice())?;
+    static_with(model, &mut ws.work, q, u)
+}
+
+#[inline(always)]
+fn static_with<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    W: WorkArrays,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    work: &mut W,
+    q: &SVector<f64, NQ>,
+    u: &SVector<f64, NU>,
+) -> Result<Estimate<NF>, Error> {
+    let q = validate::configuration::<G, NQ, NV, NU, NF>("q", q)?;
+    validate::input::<G, NQ, NV, NU, NF>(u.as_slice())?;
     let p = model.params().as_slice();
-    solve(model, ws, FunctionId::StaticEstimate, [q.as_slice(), u.as_slice(), p])
+    solve(model, work, FunctionId::StaticEstimate, [q.as_slice(), u.as_slice(), p])
 }
 
 /// Dynamic estimate (paper eq. 2) with the acceleration given.
 ///
-/// * `q`: generalised coordinates (dim NQ) [m, rad]
-/// * `qd`: velocities (dim NQ) [m/s, rad/s]
-/// * `qdd`: accelerations (dim NQ) [m/s^2, rad/s^2]
+/// * `q`: generalised coordinates (dim NQ)
+/// * `v`: generalised speeds (dim NV) [m/s, rad/s]
+/// * `vd`: their rates v' (dim NV) [m/s^2, rad/s^2]
 /// * `u`: inputs (dim NU) [N] acting at this instant
-pub fn dynamic_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    model: &Model<G, NQ, NU, NF>,
-    ws: &mut Workspace<G, NQ, NU, NF>,
+pub fn dynamic_estimate<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    ws: &mut Workspace<G, NQ, NV, NU, NF>,
     q: &SVector<f64, NQ>,
-    qd: &SVector<f64, NQ>,
-    qdd: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
+    vd: &SVector<f64, NV>,
     u: &SVector<f64, NU>,
 ) -> Result<Estimate<NF>, Error> {
-    eq2_rows(model, ws, FunctionId::DynamicEstimate, q, qd, qdd, u)
+    rows_with(model, &mut ws.work, &Rows::All, q, v, vd, u)
 }
 
-/// Rows of paper eq. 2 solved by generated function `id` (all of them, or the arm's).
-#[inline(always)]
-fn eq2_rows<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    model: &Model<G, NQ, NU, NF>,
-    ws: &mut Workspace<G, NQ, NU, NF>,
-    id: FunctionId,
+/// Arm-only estimate: the joint rows of paper eq. 2 alone (base rows
+/// dropped, inertial coupling to the base kept), so the thrust model plays
+/// no part. It cannot resolve a direction the arm cannot push in (e.g.
+/// along a straight arm); see [`crate::Resolution`].
+pub fn arm_only_estimate<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    ws: &mut Workspace<G, NQ, NV, NU, NF>,
     q: &SVector<f64, NQ>,
-    qd: &SVector<f64, NQ>,
-    qdd: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
+    vd: &SVector<f64, NV>,
     u: &SVector<f64, NU>,
 ) -> Result<Estimate<NF>, Error> {
-    check_dynamic_inputs::<G, NQ, NU, NF>(q, qd, qdd, u)?;
+    rows_with(model, &mut ws.work, &Rows::ArmOnly, q, v, vd, u)
+}
+
+/// Weighted least squares over every row of paper eq. 2:
+/// f = argmin sum_i w_i (J_EE^T f - tau)_i^2, so rows in newtons and rows in
+/// newton-metres can be put on one scale. `w` (dim NV): finite, >= 0.
+#[allow(clippy::too_many_arguments)]
+pub fn weighted_estimate<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    ws: &mut Workspace<G, NQ, NV, NU, NF>,
+    q: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
+    vd: &SVector<f64, NV>,
+    u: &SVector<f64, NU>,
+    w: &SVector<f64, NV>,
+) -> Result<Estimate<NF>, Error> {
+    check_weights(w)?;
+    rows_with(model, &mut ws.work, &Rows::Weighted(*w), q, v, vd, u)
+}
+
+/// The rows of paper eq. 2 that `rows` selects, solved with `work`.
+#[inline(always)]
+fn rows_with<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    W: WorkArrays,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    work: &mut W,
+    rows: &Rows<NV>,
+    q: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
+    vd: &SVector<f64, NV>,
+    u: &SVector<f64, NU>,
+) -> Result<Estimate<NF>, Error> {
+    let q = validate::state::<G, NQ, NV, NU, NF>(q, v, u)?;
+    validate::finite("vd", vd.as_slice())?;
     let p = model.params().as_slice();
-    solve(model, ws, id, [q.as_slice(), qd.as_slice(), qdd.as_slice(), u.as_slice(), p])
+    let (q, v, vd, u) = (q.as_slice(), v.as_slice(), vd.as_slice(), u.as_slice());
+    match rows {
+        Rows::All => solve(model, work, FunctionId::DynamicEstimate, [q, v, vd, u, p]),
+        Rows::ArmOnly => solve(model, work, FunctionId::ArmOnlyEstimate, [q, v, vd, u, p]),
+        Rows::Weighted(w) => solve(model, work, FunctionId::WeightedEstimate, [q, v, vd, u, w.as_slice(), p]),
+    }
+}
+
+fn check_weights<const NV: usize>(w: &SVector<f64, NV>) -> Result<(), Error> {
+    validate::finite("w", w.as_slice())?;
+    match w.iter().position(|&v| v < 0.0) {
+        Some(index) => Err(Error::NegativeWeight { index, value: w[index] }),
+        None => Ok(()),
+    }
+}
+
+/// Validated parameters of model `G` from a raw parameter vector (dim NP),
+/// with the numerics of `like`.
+pub(crate) fn model_from_slice<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    like: &Model<G, NQ, NV, NU, NF>,
+    p: &[f64],
+) -> Result<Model<G, NQ, NV, NU, NF>, Error> {
+    let mut params = G::Params::default();
+    let expected = params.as_slice().len();
+    if p.len() != expected {
+        return Err(Error::ArgumentSize { function: "set_parameters", argument: 0, expected, got: p.len() });
+    }
+    params.as_mut_slice().copy_from_slice(p);
+    like.with_params(params)
 }
 
 /// Implements [`ForceEstimator`] for an estimator type with inherent
-/// `update` and `reset`; `$name` is the method's name given `$this`.
+/// `update`, `reset` and `set_model`; `$name` is the method's name given `$this`.
 macro_rules! force_estimator {
     ($ty:ident, |$this:ident| $name:expr) => {
-        impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>
-            $crate::estimate::ForceEstimator<NQ, NU, NF> for $ty<G, NQ, NU, NF>
+        impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+            $crate::estimate::ForceEstimator<NQ, NV, NU, NF> for $ty<G, NQ, NV, NU, NF>
         {
             fn name(&self) -> &'static str {
                 let $this = self;
@@ -102,14 +217,24 @@ macro_rules! force_estimator {
                 &mut self,
                 t: f64,
                 q: &SVector<f64, NQ>,
-                qd: &SVector<f64, NQ>,
+                v: &SVector<f64, NV>,
                 u: &SVector<f64, NU>,
             ) -> Result<Option<&Estimate<NF>>, Error> {
-                $ty::update(self, t, q, qd, u)
+                $ty::update(self, t, q, v, u)
             }
 
             fn reset(&mut self) {
                 $ty::reset(self)
+            }
+
+            fn restarts(&self) -> usize {
+                $ty::restarts(self)
+            }
+
+            fn set_parameters(&mut self, p: &[f64]) -> Result<(), Error> {
+                let model = $crate::estimate::model_from_slice(self.model(), p)?;
+                self.set_model(model);
+                Ok(())
             }
         }
     };
@@ -125,9 +250,9 @@ force_estimator!(DynamicEstimator, |this| match this.rows {
 force_estimator!(FilteredDynamicEstimator, |_this| "dynamic-filtered");
 
 /// An estimator fed one sample at a time, as in a control loop or a log
-/// replay: time `t` [s], `q`, `qd` (dim NQ) and the input `u` (dim NU)
-/// applied from `t` until the next sample (zero-order hold).
-pub trait ForceEstimator<const NQ: usize, const NU: usize, const NF: usize> {
+/// replay: time `t` [s], `q` (dim NQ), `v` (dim NV) and the input `u` (dim
+/// NU) applied from `t` until the next sample (zero-order hold).
+pub trait ForceEstimator<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
     /// The method's name, as on the command line (`static`, `dynamic`).
     fn name(&self) -> &'static str;
 
@@ -137,114 +262,95 @@ pub trait ForceEstimator<const NQ: usize, const NU: usize, const NF: usize> {
         &mut self,
         t: f64,
         q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error>;
 
     /// Forgets every sample seen.
     fn reset(&mut self);
+
+    /// How often a gap in the sample times restarted the estimator (see
+    /// `crate::timing`); always 0 for the methods that do not difference.
+    fn restarts(&self) -> usize;
+
+    /// Replaces the model's parameters (the parameter vector, dim NP, in
+    /// the order of the model's `Params`), validated, keeping the
+    /// estimator's state: a payload change or a re-identified thrust
+    /// coefficient does not restart it. On error nothing changes.
+    fn set_parameters(&mut self, p: &[f64]) -> Result<(), Error>;
 }
 
 /// The static estimate (paper eq. 3) as a [`ForceEstimator`]: each sample
 /// on its own, with the input that sample applies.
 #[derive(Clone, Debug)]
-pub struct StaticEstimator<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
-    model: Model<G, NQ, NU, NF>,
-    ws: Workspace<G, NQ, NU, NF>,
+pub struct StaticEstimator<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+> {
+    model: Model<G, NQ, NV, NU, NF>,
+    work: G::StaticWork,
     estimate: Estimate<NF>,
 }
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> StaticEstimator<G, NQ, NU, NF> {
-    pub fn new(model: Model<G, NQ, NU, NF>) -> Self {
-        Self { model, ws: Workspace::new(), estimate: Estimate { force: SVector::zeros(), lambda_min: 0.0, rank: 0 } }
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    StaticEstimator<G, NQ, NV, NU, NF>
+{
+    /// An estimator for `model`.
+    pub fn new(model: Model<G, NQ, NV, NU, NF>) -> Self {
+        Self { model, work: G::StaticWork::default(), estimate: Estimate::zero() }
     }
 
-    /// The static estimate of one sample with the input it applies; `qd` is
+    /// The model it estimates with.
+    pub fn model(&self) -> &Model<G, NQ, NV, NU, NF> {
+        &self.model
+    }
+
+    /// Replaces the model (new parameters); nothing else to keep.
+    pub fn set_model(&mut self, model: Model<G, NQ, NV, NU, NF>) {
+        self.model = model;
+    }
+
+    /// The static estimate of one sample with the input it applies; `v` is
     /// checked but plays no part. Allocates nothing.
     pub fn update(
         &mut self,
         t: f64,
         q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        validate::sample::<G, NQ, NU, NF>(t, q, qd, u)?;
-        self.estimate = static_estimate(&self.model, &mut self.ws, q, u)?;
+        let q = validate::sample::<G, NQ, NV, NU, NF>(t, q, v, u)?;
+        self.estimate = static_with(&self.model, &mut self.work, &q, u)?;
         Ok(Some(&self.estimate))
     }
 
     /// Nothing to forget: every sample stands alone.
     pub fn reset(&mut self) {}
-}
 
-/// Arm-only estimate: the joint rows of paper eq. 2 alone (base rows
-/// dropped, inertial coupling to the base kept), so the thrust model plays
-/// no part. Rank-deficient when the arm cannot push in some direction
-/// (e.g. stretched straight); the pseudo-inverse then reports the rank.
-pub fn arm_only_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    model: &Model<G, NQ, NU, NF>,
-    ws: &mut Workspace<G, NQ, NU, NF>,
-    q: &SVector<f64, NQ>,
-    qd: &SVector<f64, NQ>,
-    qdd: &SVector<f64, NQ>,
-    u: &SVector<f64, NU>,
-) -> Result<Estimate<NF>, Error> {
-    eq2_rows(model, ws, FunctionId::ArmOnlyEstimate, q, qd, qdd, u)
-}
-
-/// Weighted least squares over every row of paper eq. 2:
-/// f = argmin sum_i w_i (J_EE^T f - tau)_i^2, so rows in newtons and rows in
-/// newton-metres can be put on one scale. `w` (dim NQ): finite, >= 0.
-pub fn weighted_estimate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    model: &Model<G, NQ, NU, NF>,
-    ws: &mut Workspace<G, NQ, NU, NF>,
-    q: &SVector<f64, NQ>,
-    qd: &SVector<f64, NQ>,
-    qdd: &SVector<f64, NQ>,
-    u: &SVector<f64, NU>,
-    w: &SVector<f64, NQ>,
-) -> Result<Estimate<NF>, Error> {
-    check_dynamic_inputs::<G, NQ, NU, NF>(q, qd, qdd, u)?;
-    check_weights(w)?;
-    let p = model.params().as_slice();
-    let inputs = [q.as_slice(), qd.as_slice(), qdd.as_slice(), u.as_slice(), w.as_slice(), p];
-    solve(model, ws, FunctionId::WeightedEstimate, inputs)
-}
-
-#[inline(always)]
-fn check_dynamic_inputs<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    q: &SVector<f64, NQ>,
-    qd: &SVector<f64, NQ>,
-    qdd: &SVector<f64, NQ>,
-    u: &SVector<f64, NU>,
-) -> Result<(), Error> {
-    validate::state::<G, NQ, NU, NF>(q, qd, u)?;
-    validate::finite("qdd", qdd.as_slice())
-}
-
-fn check_weights<const NQ: usize>(w: &SVector<f64, NQ>) -> Result<(), Error> {
-    validate::finite("w", w.as_slice())?;
-    match w.iter().position(|&v| v < 0.0) {
-        Some(index) => Err(Error::NegativeWeight { index, value: w[index] }),
-        None => Ok(()),
+    /// Never restarts: 0.
+    pub fn restarts(&self) -> usize {
+        0
     }
 }
 
 /// Which rows of paper eq. 2 a finite-difference estimator solves.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Rows<const NQ: usize> {
+pub enum Rows<const NV: usize> {
     /// Every row (the paper's dynamic estimate).
     All,
     /// The arm's joint rows only.
     ArmOnly,
     /// Every row, weighted.
-    Weighted(SVector<f64, NQ>),
+    Weighted(SVector<f64, NV>),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Sample<const NQ: usize, const NU: usize> {
+struct Sample<const NV: usize, const NU: usize> {
     t: f64,
-    qd: SVector<f64, NQ>,
+    v: SVector<f64, NV>,
     u: SVector<f64, NU>,
 }
 
@@ -254,58 +360,87 @@ struct Sample<const NQ: usize, const NU: usize> {
 /// Inputs follow the zero-order-hold convention of flight logs: the `u`
 /// passed with sample k is the input applied from t_k until t_{k+1}. The
 /// estimate at t_k therefore uses the acceleration of the last interval,
-/// (qd_k - qd_{k-1}) / (t_k - t_{k-1}), with the input that acted during
-/// it, u_{k-1}, evaluated at the state (q_k, qd_k) that closes it.
+/// (v_k - v_{k-1}) / (t_k - t_{k-1}), with the input that acted during it,
+/// u_{k-1}, evaluated at the state (q_k, v_k) that closes it. The
+/// difference quotient is the mean acceleration over the interval, so the
+/// estimate describes the interval and lags the instant t_k by half a
+/// sample (0.5 ms at 1 kHz).
+///
+/// Sample intervals are watched (`crate::timing`): one far shorter than
+/// the recent median is rejected with [`Error::IrregularInterval`], a gap
+/// far longer restarts the differencing (see [`DynamicEstimator::restarts`]).
 #[derive(Clone, Debug)]
-pub struct DynamicEstimator<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
-    model: Model<G, NQ, NU, NF>,
-    ws: Workspace<G, NQ, NU, NF>,
-    rows: Rows<NQ>,
-    previous: Option<Sample<NQ, NU>>,
+pub struct DynamicEstimator<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+> {
+    model: Model<G, NQ, NV, NU, NF>,
+    work: G::DynamicWork,
+    rows: Rows<NV>,
+    previous: Option<Sample<NV, NU>>,
+    intervals: IntervalMonitor,
+    restarts: usize,
     estimate: Estimate<NF>,
 }
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> DynamicEstimator<G, NQ, NU, NF> {
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    DynamicEstimator<G, NQ, NV, NU, NF>
+{
     /// The paper's dynamic estimate (every row).
-    pub fn new(model: Model<G, NQ, NU, NF>) -> Self {
-        Self::with_rows(model, Rows::All).expect("Rows::All needs no weights")
+    pub fn new(model: Model<G, NQ, NV, NU, NF>) -> Self {
+        Self::with_rows_unchecked(model, Rows::All)
     }
 
-    /// The arm-only estimate, with qdd by backward difference.
-    pub fn arm_only(model: Model<G, NQ, NU, NF>) -> Self {
-        Self::with_rows(model, Rows::ArmOnly).expect("Rows::ArmOnly needs no weights")
+    /// The arm-only estimate, with v' by backward difference.
+    pub fn arm_only(model: Model<G, NQ, NV, NU, NF>) -> Self {
+        Self::with_rows_unchecked(model, Rows::ArmOnly)
     }
 
-    /// The weighted least-squares estimate, with qdd by backward difference.
-    pub fn weighted(model: Model<G, NQ, NU, NF>, w: SVector<f64, NQ>) -> Result<Self, Error> {
-        Self::with_rows(model, Rows::Weighted(w))
+    /// The weighted least-squares estimate, with v' by backward difference.
+    pub fn weighted(model: Model<G, NQ, NV, NU, NF>, w: SVector<f64, NV>) -> Result<Self, Error> {
+        check_weights(&w)?;
+        Ok(Self::with_rows_unchecked(model, Rows::Weighted(w)))
     }
 
-    fn with_rows(model: Model<G, NQ, NU, NF>, rows: Rows<NQ>) -> Result<Self, Error> {
-        if let Rows::Weighted(w) = &rows {
-            check_weights(w)?;
-        }
-        Ok(Self {
+    fn with_rows_unchecked(model: Model<G, NQ, NV, NU, NF>, rows: Rows<NV>) -> Self {
+        Self {
             model,
-            ws: Workspace::new(),
+            work: G::DynamicWork::default(),
             rows,
             previous: None,
-            estimate: Estimate { force: SVector::zeros(), lambda_min: 0.0, rank: 0 },
-        })
+            intervals: IntervalMonitor::default(),
+            restarts: 0,
+            estimate: Estimate::zero(),
+        }
     }
 
-    pub fn model(&self) -> &Model<G, NQ, NU, NF> {
+    /// The model it estimates with.
+    pub fn model(&self) -> &Model<G, NQ, NV, NU, NF> {
         &self.model
+    }
+
+    /// Replaces the model (new parameters), keeping the previous sample.
+    pub fn set_model(&mut self, model: Model<G, NQ, NV, NU, NF>) {
+        self.model = model;
+    }
+
+    /// How often a gap in the sample times restarted the differencing.
+    pub fn restarts(&self) -> usize {
+        self.restarts
     }
 
     /// Forgets the previous sample; the next update starts afresh.
     pub fn reset(&mut self) {
         self.previous = None;
+        self.intervals.clear();
     }
 
-    /// Feeds sample k: time `t` [s], `q`, `qd` (dim NQ) and the input `u`
-    /// (dim NU) applied from `t` on. Returns `None` for the first sample
-    /// (no acceleration yet), else the estimate at `t`.
+    /// Feeds sample k: time `t` [s], `q` (dim NQ), `v` (dim NV) and the
+    /// input `u` (dim NU) applied from `t` on. Returns `None` for the first
+    /// sample (no acceleration yet) and after a gap, else the estimate at `t`.
     ///
     /// Allocates nothing. On error the estimator is unchanged, so the next
     /// valid sample continues from the last accepted one.
@@ -313,11 +448,11 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
         &mut self,
         t: f64,
         q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        validate::sample::<G, NQ, NU, NF>(t, q, qd, u)?;
-        let sample = Sample { t, qd: *qd, u: *u };
+        let q = validate::sample::<G, NQ, NV, NU, NF>(t, q, v, u)?;
+        let sample = Sample { t, v: *v, u: *u };
         let Some(previous) = self.previous else {
             self.previous = Some(sample);
             return Ok(None);
@@ -327,13 +462,19 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
         if dt <= 0.0 {
             return Err(Error::TimeNotIncreasing { previous: previous.t, current: t });
         }
-        let qdd = (qd - previous.qd) / dt;
-        let (model, ws, u) = (&self.model, &mut self.ws, &previous.u);
-        self.estimate = match &self.rows {
-            Rows::All => dynamic_estimate(model, ws, q, qd, &qdd, u)?,
-            Rows::ArmOnly => arm_only_estimate(model, ws, q, qd, &qdd, u)?,
-            Rows::Weighted(w) => weighted_estimate(model, ws, q, qd, &qdd, u, w)?,
-        };
+        match self.intervals.classify(dt) {
+            Interval::Short { median } => return Err(Error::IrregularInterval { dt, median }),
+            Interval::Gap => {
+                self.restarts += 1;
+                self.intervals.clear();
+                self.previous = Some(sample);
+                return Ok(None);
+            }
+            Interval::Normal => {}
+        }
+        let vd = (v - previous.v) / dt;
+        self.estimate = rows_with(&self.model, &mut self.work, &self.rows, &q, v, &vd, &previous.u)?;
+        self.intervals.accept(dt);
         self.previous = Some(sample);
         Ok(Some(&self.estimate))
     }
@@ -344,19 +485,35 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
 /// the fair finite-difference baseline for it. Like the observer's
 /// residual, the filter starts from zero at the first sample.
 #[derive(Clone, Debug)]
-pub struct FilteredDynamicEstimator<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
-    inner: DynamicEstimator<G, NQ, NU, NF>,
+pub struct FilteredDynamicEstimator<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+> {
+    inner: DynamicEstimator<G, NQ, NV, NU, NF>,
     decay: Decay<NF>,
     /// Time and filtered estimate of the last sample (zero force at the first).
     last: Option<(f64, Estimate<NF>)>,
 }
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>
-    FilteredDynamicEstimator<G, NQ, NU, NF>
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    FilteredDynamicEstimator<G, NQ, NV, NU, NF>
 {
     /// `bandwidth_hz`: corner frequency of the low-pass [Hz].
-    pub fn new(model: Model<G, NQ, NU, NF>, bandwidth_hz: f64) -> Result<Self, Error> {
+    pub fn new(model: Model<G, NQ, NV, NU, NF>, bandwidth_hz: f64) -> Result<Self, Error> {
         Ok(Self { inner: DynamicEstimator::new(model), decay: Decay::new(&SVector::repeat(bandwidth_hz))?, last: None })
+    }
+
+    /// The model it estimates with.
+    pub fn model(&self) -> &Model<G, NQ, NV, NU, NF> {
+        self.inner.model()
+    }
+
+    /// Replaces the model (new parameters), keeping the filter's state.
+    pub fn set_model(&mut self, model: Model<G, NQ, NV, NU, NF>) {
+        self.inner.set_model(model);
     }
 
     /// Feeds one sample as [`DynamicEstimator::update`]. Allocates nothing;
@@ -365,23 +522,34 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
         &mut self,
         t: f64,
         q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        let Some(raw) = self.inner.update(t, q, qd, u)?.copied() else {
-            // The first sample: no estimate yet; the filter starts at zero here.
-            self.last = Some((t, Estimate { force: SVector::zeros(), lambda_min: 0.0, rank: 0 }));
+        let restarts = self.inner.restarts();
+        let Some(raw) = self.inner.update(t, q, v, u)?.copied() else {
+            // The first sample, or a gap: the filter (re)starts from zero here.
+            if self.last.is_none() || self.inner.restarts() != restarts {
+                self.last = Some((t, Estimate::zero()));
+            }
             return Ok(None);
         };
-        let (t_prev, prev) = self.last.expect("set at the first sample");
+        let Some((t_prev, prev)) = self.last else {
+            return Ok(None);
+        };
         let a = *self.decay.at(t - t_prev);
         let force = a.component_mul(&prev.force) + (SVector::repeat(1.0) - a).component_mul(&raw.force);
         self.last = Some((t, Estimate { force, ..raw }));
         Ok(self.last.as_ref().map(|(_, e)| e))
     }
 
+    /// Forgets every sample.
     pub fn reset(&mut self) {
         self.inner.reset();
         self.last = None;
+    }
+
+    /// How often a gap restarted the differencing.
+    pub fn restarts(&self) -> usize {
+        self.inner.restarts()
     }
 }

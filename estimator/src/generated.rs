@@ -1,5 +1,9 @@
-//! The boundary to the CasADi-generated C: a table entry per function and
-//! one safe call that checks every buffer length before C touches it.
+//! The boundary to the CasADi-generated C: a table entry per function, the
+//! work arrays, and one safe call that checks every buffer length before C
+//! touches it.
+//!
+//! Internal: public only so that benchmarks can call the C directly beside
+//! the Rust API; not part of the embedding API.
 
 use crate::Error;
 use core::ffi::c_int;
@@ -29,15 +33,40 @@ pub struct CasadiFunction {
     pub input_sizes: &'static [usize],
     /// Elements of each output.
     pub output_sizes: &'static [usize],
+    /// Argument slots CasADi reads.
     pub sz_arg: usize,
+    /// Result slots CasADi writes.
     pub sz_res: usize,
+    /// Integer work elements.
     pub sz_iw: usize,
+    /// Real work elements.
     pub sz_w: usize,
 }
 
-/// CasADi's integer and real work arrays, owned by a workspace.
+/// CasADi's integer and real work arrays.
 pub trait WorkArrays: Clone + Default + core::fmt::Debug + Send + Sync + 'static {
+    /// The two arrays, for one call.
     fn arrays(&mut self) -> (&mut [i64], &mut [f64]);
+}
+
+/// Work arrays of fixed sizes: each model names one per group of functions
+/// (an estimator owns the one its functions need, not the largest).
+#[derive(Clone, Debug)]
+pub struct Work<const IW: usize, const W: usize> {
+    iw: [i64; IW],
+    w: [f64; W],
+}
+
+impl<const IW: usize, const W: usize> Default for Work<IW, W> {
+    fn default() -> Self {
+        Self { iw: [0; IW], w: [0.0; W] }
+    }
+}
+
+impl<const IW: usize, const W: usize> WorkArrays for Work<IW, W> {
+    fn arrays(&mut self) -> (&mut [i64], &mut [f64]) {
+        (&mut self.iw, &mut self.w)
+    }
 }
 
 impl CasadiFunction {
@@ -96,4 +125,30 @@ impl CasadiFunction {
         }
         Ok(())
     }
+}
+
+/// Implements [`crate::Parameters`] for a generated `#[repr(C)]` struct of
+/// `$n` `f64` fields described by `$specs`.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! parameters_struct {
+    ($ty:ident, $n:expr, $specs:ident) => {
+        // SAFETY (for the casts below): the struct is #[repr(C)] with exactly
+        // $n f64 fields, so it has no padding and the layout of [f64; $n].
+        const _: () = assert!(core::mem::size_of::<$ty>() == $n * core::mem::size_of::<f64>());
+        const _: () = assert!(core::mem::align_of::<$ty>() == core::mem::align_of::<f64>());
+        impl $crate::Parameters for $ty {
+            fn specs() -> &'static [$crate::ParameterSpec] {
+                &$specs
+            }
+            fn as_slice(&self) -> &[f64] {
+                // SAFETY: see the layout assertions above.
+                unsafe { core::slice::from_raw_parts(self as *const Self as *const f64, $n) }
+            }
+            fn as_mut_slice(&mut self) -> &mut [f64] {
+                // SAFETY: see the layout assertions above.
+                unsafe { core::slice::from_raw_parts_mut(self as *mut Self as *mut f64, $n) }
+            }
+        }
+    };
 }

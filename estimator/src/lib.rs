@@ -1,10 +1,19 @@
 //! Contact-force estimation for aerial manipulators, from state measurements
 //! alone, on code generated symbolically by CasADi (`codegen/`).
 //!
-//! A model is an immutable [`Model`] (validated parameters) plus a
-//! [`Workspace`] (CasADi's work arrays); algorithms are free functions
-//! `f(&model, &mut workspace, inputs...)`. Every estimate path allocates
-//! nothing and reports bad input as an [`Error`], never a panic.
+//! The equations of motion of every model, in generalised speeds v
+//! (q' = N(q) v; v = q' for a planar model, the base's world velocity, its
+//! body angular velocity and the joint rates for a spatial one):
+//!
+//! ```text
+//! M(q) v' + C(q, v) v + D v + G(q) + K(q) = J_EE(q)^T f + A(q) u
+//! ```
+//!
+//! A model is an immutable [`Model`] (validated parameters and numerics)
+//! plus a [`Workspace`] (CasADi's work arrays); the one-shot algorithms are
+//! free functions `f(&model, &mut workspace, inputs...)`, and the
+//! sample-by-sample estimators own what they need. Every estimate path
+//! allocates nothing and reports bad input as an [`Error`], never a panic.
 //!
 //! ```
 //! use estimator::planar4::{Model, Workspace};
@@ -19,16 +28,22 @@
 //! # Ok::<(), estimator::Error>(())
 //! ```
 #![cfg_attr(not(feature = "std"), no_std)]
+#![deny(missing_docs)]
 
 mod error;
 mod estimate;
 mod filter;
+#[doc(hidden)]
 pub mod generated;
+pub mod manifold;
 mod model;
 mod observer;
 mod pinv;
+#[doc(hidden)]
 pub mod spec;
+pub mod structure;
 mod terms;
+pub mod timing;
 mod validate;
 
 pub use error::Error;
@@ -37,17 +52,19 @@ pub use estimate::{
     FilteredDynamicEstimator, ForceEstimator, Rows, StaticEstimator,
 };
 pub use model::{
-    Constraint, GeneratedModel, InputKind, InputSpec, Model, ParameterSpec, Parameters, Workspace, DEFAULT_PINV_RCOND,
+    Constraint, GeneratedModel, InputKind, InputSpec, Model, ParameterSpec, Parameters, Resolution, Workspace,
+    DEFAULT_PINV_RCOND,
 };
 pub use observer::MomentumObserver;
 pub use pinv::Estimate;
 pub use terms::{
-    compute_beta, compute_coriolis, compute_coriolis_matrix, compute_damping_matrix, compute_dynamics,
-    compute_ee_jacobian, compute_ee_position, compute_ee_state, compute_forward_dynamics, compute_generalized_gravity,
-    compute_gravity_potential, compute_input_matrix, compute_kinetic_energy, compute_mass_matrix, compute_momentum,
-    compute_spring_forces, compute_spring_potential, DynamicsTerms,
+    compute_beta, compute_configuration_rate_matrix, compute_coriolis, compute_coriolis_matrix, compute_damping_matrix,
+    compute_dynamics, compute_ee_jacobian, compute_ee_position, compute_ee_state, compute_forward_dynamics,
+    compute_generalized_gravity, compute_gravity_potential, compute_input_matrix, compute_kinetic_energy,
+    compute_mass_matrix, compute_momentum, compute_spring_forces, compute_spring_potential, DynamicsTerms,
 };
+pub use validate::QUATERNION_TOLERANCE;
 
 pub use nalgebra;
 
-include!(concat!(env!("OUT_DIR"), "/models.rs"));
+include!(concat!(env!("AM_GENERATED_DIR"), "/models.rs"));

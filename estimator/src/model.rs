@@ -5,18 +5,23 @@
 use core::marker::PhantomData;
 
 use crate::generated::{CasadiFunction, WorkArrays};
-use crate::spec::FunctionId;
+use crate::spec::{FunctionId, FUNCTION_COUNT};
+use crate::structure::Structure;
 use crate::Error;
 
 /// What a parameter's value must satisfy.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Constraint {
+    /// Finite and greater than zero (masses, lengths).
     Positive,
+    /// Finite and at least zero (stiffness, damping).
     NonNegative,
+    /// Any finite number (offsets, rest angles).
     Finite,
 }
 
 impl Constraint {
+    /// Whether `value` satisfies the constraint.
     pub fn admits(self, value: f64) -> bool {
         value.is_finite()
             && match self {
@@ -26,6 +31,7 @@ impl Constraint {
             }
     }
 
+    /// The constraint in words, for messages.
     pub fn requirement(self) -> &'static str {
         match self {
             Constraint::Positive => "finite and positive",
@@ -38,20 +44,26 @@ impl Constraint {
 /// One runtime parameter, as listed in the manifest.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ParameterSpec {
+    /// Name, as in scenario files and `--param name=value`.
     pub name: &'static str,
     /// The value in the geometry file.
     pub default: f64,
+    /// What the value must satisfy.
     pub constraint: Constraint,
+    /// Unit (`kg`, `m`, `N m/rad`).
     pub unit: &'static str,
+    /// What the parameter is.
     pub description: &'static str,
 }
 
 /// A model's parameter struct (generated): named `f64` fields in the order
 /// of the parameter vector `p` every generated function takes.
 pub trait Parameters: Copy + Clone + Default + PartialEq + core::fmt::Debug + Send + Sync + 'static {
+    /// Every parameter, in vector order.
     fn specs() -> &'static [ParameterSpec];
     /// The parameter vector `p` (dim NP).
     fn as_slice(&self) -> &[f64];
+    /// The parameter vector `p`, mutable.
     fn as_mut_slice(&mut self) -> &mut [f64];
 
     /// Index of the parameter called `name` in `p`.
@@ -59,6 +71,7 @@ pub trait Parameters: Copy + Clone + Default + PartialEq + core::fmt::Debug + Se
         Self::specs().iter().position(|s| s.name == name)
     }
 
+    /// The value of the parameter called `name`.
     fn get(&self, name: &str) -> Option<f64> {
         Self::index_of(name).map(|i| self.as_slice()[i])
     }
@@ -75,7 +88,7 @@ pub trait Parameters: Copy + Clone + Default + PartialEq + core::fmt::Debug + Se
 /// What an input is physically.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum InputKind {
-    /// Rotor thrust [N] along the base's up axis.
+    /// Rotor thrust [N] along the rotor's axis.
     Thrust,
     /// Tendon tension [N]; a tendon only pulls.
     Tension,
@@ -86,25 +99,30 @@ pub enum InputKind {
 pub struct InputSpec {
     /// Name, also the log column (`u1`, `tau_t1`).
     pub name: &'static str,
+    /// Thrust or tension.
     pub kind: InputKind,
     /// Physical limits [N]; `max` is infinite for tensions.
     pub min: f64,
+    /// See `min`.
     pub max: f64,
 }
 
-/// A model produced by the code generator. build.rs implements it for every
-/// model in `generated/`, so estimator code is written once for all models.
+/// A model produced by the code generator. The generator writes an
+/// implementation for every model in `generated/`, so estimator code is
+/// written once for all models.
 ///
-/// The dimensions are the trait's const parameters (`NQ` coordinates, `NU`
-/// inputs, `NF` force components) rather than associated constants, because
-/// stable Rust cannot size an array by an associated constant in generic
-/// code; each model type also has them as inherent constants
-/// (`Planar4::NQ`).
-pub trait GeneratedModel<const NQ: usize, const NU: usize, const NF: usize>:
+/// The dimensions are the trait's const parameters (`NQ` coordinates, `NV`
+/// speeds, `NU` inputs, `NF` force components) rather than associated
+/// constants, because stable Rust cannot size an array by an associated
+/// constant in generic code; each model type also has them as inherent
+/// constants (`Planar4::NQ`). A planar model has NV = NQ (v = q'); a
+/// spatial one has a unit quaternion among its coordinates and NV = NQ - 1.
+pub trait GeneratedModel<const NQ: usize, const NV: usize, const NU: usize, const NF: usize>:
     Copy + Default + core::fmt::Debug + Send + Sync + 'static
 {
     /// Model name, also the prefix of every C symbol (`planar4`).
     const NAME: &'static str;
+    /// One line about the model.
     const DESCRIPTION: &'static str;
     /// CasADi version that generated the code.
     const CASADI_VERSION: &'static str;
@@ -112,16 +130,34 @@ pub trait GeneratedModel<const NQ: usize, const NU: usize, const NF: usize>:
     const GEOMETRY_SHA256: &'static str;
     /// Names of the generalised coordinates (`x`, `y`, `theta`, `q1`, ...).
     const COORDINATES: [&'static str; NQ];
+    /// Names of the generalised speeds, also their log columns (`xd`, ... or `vx`, `wx`, `a1d`, ...).
+    const VELOCITIES: [&'static str; NV];
     /// The first `BASE_COORDINATES` coordinates belong to the flying base.
     const BASE_COORDINATES: usize;
+    /// The first `BASE_VELOCITIES` speeds belong to the flying base.
+    const BASE_VELOCITIES: usize;
+    /// Index of the quaternion's scalar part qw in q (spatial models).
+    const QUATERNION: Option<usize>;
+    /// The inputs: rotor thrusts, then tendon tensions.
     const INPUTS: [InputSpec; NU];
-    /// Names of the force components (`fx`, `fy`).
+    /// Names of the force components (`fx`, `fy`, `fz`).
     const FORCE_AXES: [&'static str; NF];
+    /// The model's structure, for independent implementations.
+    const STRUCTURE: &'static Structure;
+    /// The parameter struct.
     type Params: Parameters;
+    #[doc(hidden)]
     type Work: WorkArrays;
-    /// The generated functions, indexed by [`FunctionId`].
-    const FUNCTIONS: &'static [CasadiFunction; FunctionId::ALL.len()];
+    #[doc(hidden)]
+    type StaticWork: WorkArrays;
+    #[doc(hidden)]
+    type DynamicWork: WorkArrays;
+    #[doc(hidden)]
+    type ObserverWork: WorkArrays;
+    #[doc(hidden)]
+    const FUNCTIONS: &'static [CasadiFunction; FUNCTION_COUNT];
 
+    #[doc(hidden)]
     #[inline(always)]
     fn function(id: FunctionId) -> &'static CasadiFunction {
         &Self::FUNCTIONS[id as usize]
@@ -134,22 +170,68 @@ pub trait GeneratedModel<const NQ: usize, const NU: usize, const NF: usize>:
 /// The singular values come from the eigenvalues of J_EE J_EE^T (sigma^2),
 /// which carry an absolute error of about 1e-16 * sigma_max^2; a singular
 /// value below about 1.5e-8 * sigma_max is therefore indistinguishable from
-/// zero. 1e-6 keeps a factor of 70 above that floor.
+/// zero. 1e-6 keeps a factor of 70 above that floor. The physical threshold
+/// ([`Resolution`]) is normally the larger of the two.
 pub const DEFAULT_PINV_RCOND: f64 = 1e-6;
 
-/// The immutable description of one model instance: validated parameters
-/// and the pseudo-inverse tolerance (Pinocchio's `Model`).
+/// When an estimate can resolve the force: a generalised-force error of
+/// `generalized_force_noise` (the same on every row of J_EE^T f = tau, in N
+/// or N m) moves the force along a direction of singular value sigma by
+/// noise / sigma. A direction whose amplified noise would exceed
+/// `force_noise` is not resolved: its component is set to zero and the
+/// estimate reports `resolved() == false`. So sigma_min must be at least
+/// `generalized_force_noise / force_noise` (in m for the joint rows).
+///
+/// Defaults: 0.01 N m (ten times the joint-torque error of the realistic
+/// sensor set: encoder quantisation on the springs gives 0.2 mN m, joint
+/// rate noise on the damping 2.5 mN m) against 1 N of force noise, i.e.
+/// sigma_min >= 0.01 m. A full-model estimate of a free-flying base always
+/// has sigma_min >= 1 (its base rows hold an identity) and is never
+/// flagged; the arm-only estimate is, while the arm hangs straight.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
+pub struct Resolution {
+    /// Error of every generalised force [N, N m].
+    pub generalized_force_noise: f64,
+    /// The largest force error accepted along any direction [N].
+    pub force_noise: f64,
+}
+
+impl Resolution {
+    /// The defaults documented on [`Resolution`].
+    pub const DEFAULT: Resolution = Resolution { generalized_force_noise: 0.01, force_noise: 1.0 };
+
+    /// The smallest singular value of J_EE^T that resolves a direction.
+    pub fn sigma_required(&self) -> f64 {
+        self.generalized_force_noise / self.force_noise
+    }
+}
+
+impl Default for Resolution {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// The immutable description of one model instance: validated parameters
+/// and the numerics of the pseudo-inverse (Pinocchio's `Model`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Model<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+{
     params: G::Params,
     pinv_rcond: f64,
+    resolution: Resolution,
     _model: PhantomData<G>,
 }
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> Model<G, NQ, NU, NF> {
-    /// Checks every parameter against its constraint.
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    Model<G, NQ, NV, NU, NF>
+{
+    /// Checks every parameter against its constraint, and every inertia
+    /// for physical realisability (positive definite, and no principal
+    /// moment above the sum of the other two).
     pub fn new(params: G::Params) -> Result<Self, Error> {
-        for (spec, &value) in G::Params::specs().iter().zip(params.as_slice()) {
+        let p = params.as_slice();
+        for (spec, &value) in G::Params::specs().iter().zip(p) {
             if !spec.constraint.admits(value) {
                 return Err(Error::InvalidParameter {
                     name: spec.name,
@@ -158,12 +240,27 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
                 });
             }
         }
-        Ok(Self { params, pinv_rcond: DEFAULT_PINV_RCOND, _model: PhantomData })
+        for inertia in G::STRUCTURE.inertias() {
+            if !physical_inertia(&Structure::inertia(p, inertia)) {
+                return Err(Error::NonPhysicalInertia { parameter: G::Params::specs()[inertia.zz].name });
+            }
+        }
+        Ok(Self { params, pinv_rcond: DEFAULT_PINV_RCOND, resolution: Resolution::DEFAULT, _model: PhantomData })
     }
 
     /// The model with the geometry file's parameters.
     pub fn with_defaults() -> Self {
-        Self::new(G::Params::default()).expect("the geometry file's defaults were validated by the code generator")
+        // The code generator validated the file's values against the same
+        // rules; this cannot fail for the defaults it wrote.
+        match Self::new(G::Params::default()) {
+            Ok(model) => model,
+            Err(_) => Self {
+                params: G::Params::default(),
+                pinv_rcond: DEFAULT_PINV_RCOND,
+                resolution: Resolution::DEFAULT,
+                _model: PhantomData,
+            },
+        }
     }
 
     /// Sets the relative pseudo-inverse tolerance (see [`DEFAULT_PINV_RCOND`]).
@@ -175,29 +272,82 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
         Ok(self)
     }
 
+    /// Sets the physical resolution threshold (see [`Resolution`]).
+    pub fn with_resolution(mut self, resolution: Resolution) -> Result<Self, Error> {
+        for value in [resolution.generalized_force_noise, resolution.force_noise] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(Error::InvalidTolerance { value });
+            }
+        }
+        self.resolution = resolution;
+        Ok(self)
+    }
+
+    /// The same numerics with other parameters (validated).
+    pub fn with_params(&self, params: G::Params) -> Result<Self, Error> {
+        Ok(Self { pinv_rcond: self.pinv_rcond, resolution: self.resolution, ..Self::new(params)? })
+    }
+
+    /// The parameters.
     pub fn params(&self) -> &G::Params {
         &self.params
     }
 
+    /// The relative pseudo-inverse tolerance.
     pub fn pinv_rcond(&self) -> f64 {
         self.pinv_rcond
     }
+
+    /// The physical resolution threshold.
+    pub fn resolution(&self) -> Resolution {
+        self.resolution
+    }
+
+    pub(crate) fn thresholds(&self) -> crate::pinv::Thresholds {
+        crate::pinv::Thresholds { rcond: self.pinv_rcond, sigma_required: self.resolution.sigma_required() }
+    }
 }
 
-/// Preallocated scratch for evaluating a model: CasADi's work arrays, sized
-/// from the manifest (Pinocchio's `Data`). One per thread; creating it
-/// allocates nothing on the heap.
+/// Positive definite (leading minors) and a rigid body's moments (each
+/// diagonal entry at most the sum of the other two).
+fn physical_inertia(m: &[[f64; 3]; 3]) -> bool {
+    let minor2 = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    let planar = m[0][0] == 0.0 && m[1][1] == 0.0;
+    if planar {
+        return m[2][2] > 0.0;
+    }
+    let d = [m[0][0], m[1][1], m[2][2]];
+    let sum: f64 = d.iter().sum();
+    m[0][0] > 0.0 && minor2 > 0.0 && det > 0.0 && d.iter().all(|&x| x <= (sum - x) * (1.0 + 1e-9))
+}
+
+/// Preallocated scratch for evaluating any function of a model: CasADi's
+/// work arrays, sized for the largest function (Pinocchio's `Data`). One per
+/// thread; creating it allocates nothing on the heap. The estimators own
+/// smaller ones, sized for the functions they call.
 #[derive(Clone, Debug, Default)]
-pub struct Workspace<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
+pub struct Workspace<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+> {
     pub(crate) work: G::Work,
 }
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> Workspace<G, NQ, NU, NF> {
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    Workspace<G, NQ, NV, NU, NF>
+{
+    /// Fresh work arrays.
     pub fn new() -> Self {
         Self { work: G::Work::default() }
     }
 
     /// Evaluates generated function `id` on raw buffers (lengths checked).
+    #[doc(hidden)]
     #[inline(always)]
     pub fn call<const I: usize, const O: usize>(
         &mut self,

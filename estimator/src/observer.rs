@@ -3,7 +3,7 @@
 //! Ruggiero et al. 2014): an estimate of the external force that needs no
 //! acceleration.
 //!
-//! With p = M(q) qd and beta = G + K + D qd - C^T qd, the momentum balance is
+//! With p = M(q) v and beta = G + K + D v - C^T v, the momentum balance is
 //! pdot = A u - beta + tau_ext, tau_ext = J_EE^T f. The continuous observer
 //!
 //! ```text
@@ -19,7 +19,7 @@
 //!
 //! ```text
 //! tau_k = (p_k - p_{k-1}) / dt - (drift_{k-1} + drift_k) / 2,
-//! drift = A(q) u_{k-1} - beta(q, qd) at both ends
+//! drift = A(q) u_{k-1} - beta(q, v) at both ends
 //! ```
 //!
 //! (trapezoid; the input is the one held over the interval, zero-order
@@ -37,50 +37,68 @@ use nalgebra::SVector;
 use crate::filter::Decay;
 use crate::pinv::{self, Estimate, Solved};
 use crate::spec::FunctionId;
-use crate::{validate, Error, GeneratedModel, Model, Parameters, Workspace};
+use crate::{validate, Error, GeneratedModel, Model, Parameters};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct State<const NQ: usize, const NU: usize> {
+struct State<const NQ: usize, const NV: usize, const NU: usize> {
     t: f64,
+    /// The last sample's configuration and speeds, to re-evaluate its
+    /// momentum when the parameters change.
+    q: SVector<f64, NQ>,
+    v: SVector<f64, NV>,
     u: SVector<f64, NU>,
-    momentum: SVector<f64, NQ>,
-    drift: SVector<f64, NQ>,
-    residual: SVector<f64, NQ>,
+    momentum: SVector<f64, NV>,
+    drift: SVector<f64, NV>,
+    residual: SVector<f64, NV>,
 }
 
+/// The generalised-momentum observer; see the module documentation.
 #[derive(Clone, Debug)]
-pub struct MomentumObserver<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
-    model: Model<G, NQ, NU, NF>,
-    ws: Workspace<G, NQ, NU, NF>,
-    decay: Decay<NQ>,
-    state: Option<State<NQ, NU>>,
+pub struct MomentumObserver<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+> {
+    model: Model<G, NQ, NV, NU, NF>,
+    work: G::ObserverWork,
+    decay: Decay<NV>,
+    state: Option<State<NQ, NV, NU>>,
     estimate: Estimate<NF>,
 }
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> MomentumObserver<G, NQ, NU, NF> {
-    /// Observer of bandwidth `bandwidth_hz` [Hz] on every coordinate (K_O = 2 pi bandwidth).
-    pub fn new(model: Model<G, NQ, NU, NF>, bandwidth_hz: f64) -> Result<Self, Error> {
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    MomentumObserver<G, NQ, NV, NU, NF>
+{
+    /// Observer of bandwidth `bandwidth_hz` [Hz] on every speed (K_O = 2 pi bandwidth).
+    pub fn new(model: Model<G, NQ, NV, NU, NF>, bandwidth_hz: f64) -> Result<Self, Error> {
         Self::with_bandwidths(model, SVector::repeat(bandwidth_hz))
     }
 
-    /// Observer with a bandwidth per coordinate [Hz] (dim NQ).
-    pub fn with_bandwidths(model: Model<G, NQ, NU, NF>, bandwidth_hz: SVector<f64, NQ>) -> Result<Self, Error> {
+    /// Observer with a bandwidth per speed [Hz] (dim NV).
+    pub fn with_bandwidths(model: Model<G, NQ, NV, NU, NF>, bandwidth_hz: SVector<f64, NV>) -> Result<Self, Error> {
         Ok(Self {
             model,
-            ws: Workspace::new(),
+            work: G::ObserverWork::default(),
             decay: Decay::new(&bandwidth_hz)?,
             state: None,
-            estimate: Estimate { force: SVector::zeros(), lambda_min: 0.0, rank: 0 },
+            estimate: Estimate::zero(),
         })
     }
 
-    /// The observer gain K_O per coordinate [1/s].
-    pub fn gains(&self) -> &SVector<f64, NQ> {
+    /// The model it estimates with.
+    pub fn model(&self) -> &Model<G, NQ, NV, NU, NF> {
+        &self.model
+    }
+
+    /// The observer gain K_O per speed [1/s].
+    pub fn gains(&self) -> &SVector<f64, NV> {
         self.decay.omega()
     }
 
-    /// The residual r: the filtered external generalised force (dim NQ) [N, N m].
-    pub fn residual(&self) -> SVector<f64, NQ> {
+    /// The residual r: the filtered external generalised force (dim NV) [N, N m].
+    pub fn residual(&self) -> SVector<f64, NV> {
         self.state.map_or(SVector::zeros(), |s| s.residual)
     }
 
@@ -89,30 +107,47 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
         self.state = None;
     }
 
-    /// Feeds sample k (t [s], q, qd, and the input u applied from t on).
+    /// The observer integrates over any interval and never restarts: 0.
+    pub fn restarts(&self) -> usize {
+        0
+    }
+
+    /// Replaces the model (new parameters), keeping the residual: the last
+    /// sample's momentum and drift are re-evaluated with the new parameters,
+    /// so the momentum the observer integrates does not jump and the change
+    /// reads as no force. If that evaluation fails, nothing changes.
+    pub fn set_model(&mut self, model: Model<G, NQ, NV, NU, NF>) {
+        if let Some(state) = &self.state {
+            match momentum_state(&model, &mut self.work, &state.q, &state.v, &state.u) {
+                Ok((momentum, drift)) => {
+                    self.state = Some(State { momentum, drift, ..*state });
+                }
+                Err(_) => return,
+            }
+        }
+        self.model = model;
+    }
+
+    /// Feeds sample k (t [s], q, v, and the input u applied from t on).
     /// The first sample after construction or `reset` initialises the
     /// observer (p_0, r_0 = 0) and returns `None`. Allocates nothing; on
-    /// error the observer is unchanged.
+    /// error the observer is unchanged. Irregular sample intervals need no
+    /// special care: the update integrates the momentum balance over
+    /// whatever interval it is given and never divides a noisy difference
+    /// by a short one (the residual moves by K_O dt times the mean force).
     pub fn update(
         &mut self,
         t: f64,
         q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        validate::sample::<G, NQ, NU, NF>(t, q, qd, u)?;
+        let q = validate::sample::<G, NQ, NV, NU, NF>(t, q, v, u)?;
         let p = self.model.params().as_slice();
-        // Borrowed, not copied: the state is four vectors.
+        // Borrowed, not copied: the state is several vectors.
         let Some(prev) = &self.state else {
-            let (mut momentum, mut drift) = (SVector::<f64, NQ>::zeros(), SVector::<f64, NQ>::zeros());
-            self.ws.call(
-                FunctionId::MomentumState,
-                [q.as_slice(), qd.as_slice(), u.as_slice(), p],
-                [momentum.as_mut_slice(), drift.as_mut_slice()],
-            )?;
-            validate::result("momentum_state", momentum.as_slice())?;
-            validate::result("momentum_state", drift.as_slice())?;
-            self.state = Some(State { t, u: *u, momentum, drift, residual: SVector::zeros() });
+            let (momentum, drift) = momentum_state(&self.model, &mut self.work, &q, v, u)?;
+            self.state = Some(State { t, q, v: *v, u: *u, momentum, drift, residual: SVector::zeros() });
             return Ok(None);
         };
         let dt = t - prev.t;
@@ -120,19 +155,15 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
             return Err(Error::TimeNotIncreasing { previous: prev.t, current: t });
         }
         let decay = *self.decay.at(dt);
-        let mut s = Solved::<NF> {
-            full_rank: SVector::zeros(),
-            gram_eigenvalues: [0.0; 2],
-            jtau: SVector::zeros(),
-            gram: nalgebra::SMatrix::zeros(),
-        };
+        let mut s = Solved::<NF>::zeros();
         let (mut residual, mut momentum, mut drift) =
-            (SVector::<f64, NQ>::zeros(), SVector::<f64, NQ>::zeros(), SVector::<f64, NQ>::zeros());
-        self.ws.call(
-            FunctionId::MomentumObserver,
+            (SVector::<f64, NV>::zeros(), SVector::<f64, NV>::zeros(), SVector::<f64, NV>::zeros());
+        let [f, eig, jtau, gram] = s.outputs();
+        G::function(FunctionId::MomentumObserver).call(
+            &mut self.work,
             [
                 q.as_slice(),
-                qd.as_slice(),
+                v.as_slice(),
                 prev.u.as_slice(),
                 u.as_slice(),
                 &[dt],
@@ -142,23 +173,40 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
                 prev.residual.as_slice(),
                 p,
             ],
-            [
-                s.full_rank.as_mut_slice(),
-                &mut s.gram_eigenvalues,
-                s.jtau.as_mut_slice(),
-                s.gram.as_mut_slice(),
-                residual.as_mut_slice(),
-                momentum.as_mut_slice(),
-                drift.as_mut_slice(),
-            ],
+            [f, eig, jtau, gram, residual.as_mut_slice(), momentum.as_mut_slice(), drift.as_mut_slice()],
         )?;
         validate::result("momentum_observer", residual.as_slice())?;
         validate::result("momentum_observer", drift.as_slice())?;
-        let estimate = pinv::estimate("momentum_observer", &s, self.model.pinv_rcond())?;
-        self.state = Some(State { t, u: *u, momentum, drift, residual });
+        let estimate = pinv::estimate("momentum_observer", &s, self.model.thresholds())?;
+        self.state = Some(State { t, q, v: *v, u: *u, momentum, drift, residual });
         self.estimate = estimate;
         Ok(Some(&self.estimate))
     }
+}
+
+/// (p, A u - beta) at one sample.
+fn momentum_state<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    work: &mut G::ObserverWork,
+    q: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
+    u: &SVector<f64, NU>,
+) -> Result<(SVector<f64, NV>, SVector<f64, NV>), Error> {
+    let (mut momentum, mut drift) = (SVector::<f64, NV>::zeros(), SVector::<f64, NV>::zeros());
+    G::function(FunctionId::MomentumState).call(
+        work,
+        [q.as_slice(), v.as_slice(), u.as_slice(), model.params().as_slice()],
+        [momentum.as_mut_slice(), drift.as_mut_slice()],
+    )?;
+    validate::result("momentum_state", momentum.as_slice())?;
+    validate::result("momentum_state", drift.as_slice())?;
+    Ok((momentum, drift))
 }
 
 crate::estimate::force_estimator!(MomentumObserver, |_this| "momentum");

@@ -1,6 +1,12 @@
 //! The Moore-Penrose solve f = pinv(J^T) tau, from what the generated code
 //! returns: the full-rank solution, J tau and the Gram matrix J J^T.
 //!
+//! A direction of the force is resolved when its singular value sigma of
+//! J^T is above both the rounding floor (`rcond` sigma_max) and the
+//! physical threshold of [`crate::Resolution`] (a stated generalised-force
+//! noise would move the force along it by noise / sigma); the components
+//! along the other directions are set to zero and the estimate says so.
+//!
 //! With J^T = U S V^T, pinv(J^T) tau = V S^-2 V^T (J tau), and J J^T = V S^2 V^T.
 //! The generated code returns the full-rank solution (J J^T)^-1 J tau and the
 //! extreme singular values of J^T in closed form; only when J^T is
@@ -15,15 +21,28 @@ use crate::Error;
 /// The force estimate and how well the end-effector Jacobian conditions it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Estimate<const NF: usize> {
-    /// Estimated end-effector force f [N], world frame (dim NF).
+    /// Estimated end-effector force f [N], world frame (dim NF); zero along
+    /// the directions it could not resolve.
     pub force: SVector<f64, NF>,
     /// Smallest eigenvalue of J_EE J_EE^T, i.e. sigma_min(J_EE^T)^2.
     pub lambda_min: f64,
-    /// Numerical rank of J_EE^T used by the pseudo-inverse (NF when full).
+    /// Force directions resolved (NF when all are; see [`crate::Resolution`]).
     pub rank: usize,
 }
 
 impl<const NF: usize> Estimate<NF> {
+    /// A zero force with nothing resolved (the state before any estimate).
+    pub fn zero() -> Self {
+        Self { force: SVector::zeros(), lambda_min: 0.0, rank: 0 }
+    }
+
+    /// Whether every force direction is resolved at the model's stated
+    /// generalised-force noise; when not, `force` holds only the resolved
+    /// components.
+    pub fn resolved(&self) -> bool {
+        self.rank == NF
+    }
+
     /// Smallest singular value of J_EE^T: how strongly the worst-observed
     /// force direction shows in the generalised forces (1 for the base
     /// rows of a free-flying model, whose J_EE holds an identity block).
@@ -96,31 +115,65 @@ pub(crate) struct Solved<const NF: usize> {
     pub gram: SMatrix<f64, NF, NF>,
 }
 
+impl<const NF: usize> Solved<NF> {
+    pub(crate) fn zeros() -> Self {
+        Self { full_rank: SVector::zeros(), gram_eigenvalues: [0.0; 2], jtau: SVector::zeros(), gram: SMatrix::zeros() }
+    }
+
+    /// The four estimate outputs of a generated function, in order.
+    pub fn outputs(&mut self) -> [&mut [f64]; 4] {
+        [self.full_rank.as_mut_slice(), &mut self.gram_eigenvalues, self.jtau.as_mut_slice(), self.gram.as_mut_slice()]
+    }
+}
+
+/// Evaluates generated estimate function `f` (outputs f, gram_eigenvalues,
+/// jtau, gram) and solves for the force.
+#[inline(always)]
+pub(crate) fn solve<W: crate::generated::WorkArrays, const I: usize, const NF: usize>(
+    f: &crate::generated::CasadiFunction,
+    work: &mut W,
+    inputs: [&[f64]; I],
+    thresholds: Thresholds,
+) -> Result<Estimate<NF>, Error> {
+    let mut s = Solved::<NF>::zeros();
+    f.call(work, inputs, s.outputs())?;
+    estimate(f.name, &s, thresholds)
+}
+
+/// The thresholds of one solve: `rcond` relative to sigma_max (rounding)
+/// and `sigma_required` absolute (physics).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Thresholds {
+    pub rcond: f64,
+    pub sigma_required: f64,
+}
+
 /// Turns the generated outputs into an [`Estimate`], applying the truncated
-/// pseudo-inverse when J^T is rank-deficient: singular values at or below
-/// `rcond * sigma_max` are treated as zero, so their force components are
-/// set to zero instead of being divided by a vanishing number.
+/// pseudo-inverse when a direction is not resolved: singular values at or
+/// below the thresholds are treated as zero, so their force components are
+/// set to zero instead of being divided by a small number.
 #[inline(always)]
 pub(crate) fn estimate<const NF: usize>(
     function: &'static str,
     s: &Solved<NF>,
-    rcond: f64,
+    thresholds: Thresholds,
 ) -> Result<Estimate<NF>, Error> {
     let [lambda_min, lambda_max] = s.gram_eigenvalues;
-    // sigma_min > rcond sigma_max  <=>  lambda_min > rcond^2 lambda_max
-    if lambda_min > rcond * rcond * lambda_max {
+    let cutoff =
+        (thresholds.rcond * thresholds.rcond * lambda_max).max(thresholds.sigma_required * thresholds.sigma_required);
+    // sigma_min > threshold  <=>  lambda_min > threshold^2
+    if lambda_min > cutoff {
         crate::validate::result(function, s.full_rank.as_slice())?;
         return Ok(Estimate { force: s.full_rank, lambda_min, rank: NF });
     }
-    truncated(function, s, rcond)
+    truncated(function, s, cutoff)
 }
 
 /// The rank-deficient case, out of the hot path.
 #[cold]
 #[inline(never)]
-fn truncated<const NF: usize>(function: &'static str, s: &Solved<NF>, rcond: f64) -> Result<Estimate<NF>, Error> {
-    let [lambda_min, lambda_max] = s.gram_eigenvalues;
-    let cutoff = rcond * rcond * lambda_max;
+fn truncated<const NF: usize>(function: &'static str, s: &Solved<NF>, cutoff: f64) -> Result<Estimate<NF>, Error> {
+    let [lambda_min, _] = s.gram_eigenvalues;
     crate::validate::result(function, &s.gram_eigenvalues)?;
     crate::validate::result(function, s.gram.as_slice())?;
     crate::validate::result(function, s.jtau.as_slice())?;
@@ -141,6 +194,8 @@ fn truncated<const NF: usize>(function: &'static str, s: &Solved<NF>, rcond: f64
 mod tests {
     use super::*;
     use nalgebra::{Matrix2, Matrix3, Vector2};
+
+    const ROUNDING: Thresholds = Thresholds { rcond: 1e-6, sigma_required: 0.0 };
 
     #[test]
     fn jacobi_diagonalises_a_3x3() {
@@ -165,7 +220,7 @@ mod tests {
         // observable; the generated full-rank solution is garbage.
         let gram = Matrix2::new(2.0, 0.0, 0.0, 0.0);
         let jtau = Vector2::new(3.0, 0.0);
-        let e = estimate("test", &solved(Vector2::new(f64::INFINITY, f64::NAN), gram, jtau), 1e-6).unwrap();
+        let e = estimate("test", &solved(Vector2::new(f64::INFINITY, f64::NAN), gram, jtau), ROUNDING).unwrap();
         assert_eq!(e.rank, 1);
         assert_eq!(e.sigma_min(), 0.0);
         assert!((e.force - Vector2::new(1.5, 0.0)).norm() < 1e-15);
@@ -177,11 +232,16 @@ mod tests {
         // along the weak direction is dropped instead of divided by 1e-18.
         let gram = Matrix2::new(1.0, 0.0, 0.0, 1e-18);
         let jtau = Vector2::new(2.0, 1e-12);
-        let e = estimate("test", &solved(Vector2::new(2.0, 1e6), gram, jtau), 1e-6).unwrap();
+        let e = estimate("test", &solved(Vector2::new(2.0, 1e6), gram, jtau), ROUNDING).unwrap();
         assert_eq!(e.rank, 1);
         assert!((e.force - Vector2::new(2.0, 0.0)).norm() < 1e-12, "{}", e.force);
         // With a looser tolerance the same system is solved in full.
-        let e = estimate("test", &solved(Vector2::new(2.0, 1e6), gram, jtau), 1e-12).unwrap();
+        let e = estimate(
+            "test",
+            &solved(Vector2::new(2.0, 1e6), gram, jtau),
+            Thresholds { rcond: 1e-12, sigma_required: 0.0 },
+        )
+        .unwrap();
         assert_eq!(e.rank, 2);
     }
 
@@ -189,7 +249,7 @@ mod tests {
     fn full_rank_gram_keeps_the_generated_solution() {
         let gram = Matrix2::new(2.0, 0.5, 0.5, 1.0);
         let f = Vector2::new(0.25, -1.0);
-        let e = estimate("test", &solved(f, gram, gram * f), 1e-6).unwrap();
+        let e = estimate("test", &solved(f, gram, gram * f), ROUNDING).unwrap();
         assert_eq!(e.rank, 2);
         assert_eq!(e.force, f);
         let smallest = (1.5 - (0.25f64 + 0.25).sqrt()).sqrt();
@@ -199,7 +259,23 @@ mod tests {
     #[test]
     fn non_finite_generated_output_is_an_error() {
         let bad = Vector2::new(f64::NAN, 0.0);
-        let err = estimate("test", &solved(bad, Matrix2::identity(), Vector2::zeros()), 1e-6).unwrap_err();
+        let err = estimate("test", &solved(bad, Matrix2::identity(), Vector2::zeros()), ROUNDING).unwrap_err();
         assert_eq!(err, Error::NonFiniteResult { function: "test", index: 0 });
+    }
+
+    #[test]
+    fn a_direction_below_the_physical_threshold_is_not_resolved() {
+        // sigma = (1, 0.005): well conditioned for rounding (rcond 5e-3 >> 1e-6),
+        // but a 0.01 N m torque error would move the weak component by 2 N.
+        let gram = Matrix2::new(1.0, 0.0, 0.0, 0.005 * 0.005);
+        let f = Vector2::new(0.3, 40.0);
+        let s = solved(f, gram, gram * f);
+        let physical = Thresholds { rcond: 1e-6, sigma_required: 0.01 };
+        let e = estimate("test", &s, physical).unwrap();
+        assert_eq!(e.rank, 1);
+        assert!(!e.resolved());
+        assert!((e.force - Vector2::new(0.3, 0.0)).norm() < 1e-12, "{}", e.force);
+        let e = estimate("test", &s, ROUNDING).unwrap();
+        assert!(e.resolved() && (e.force - f).norm() < 1e-9);
     }
 }

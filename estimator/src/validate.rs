@@ -1,8 +1,12 @@
 //! Input checks shared by every entry point.
 
-use nalgebra::SVector;
+use nalgebra::{ComplexField, SVector};
 
 use crate::{Error, GeneratedModel, InputKind};
+
+/// A quaternion whose norm is off 1 by more than this is an input error;
+/// within it, it is normalised (MODEL.md).
+pub const QUATERNION_TOLERANCE: f64 = 1e-3;
 
 // Inlined so the loop sees the constant length of the caller's vector and
 // unrolls into a few branch-free compares; only the error path, out of
@@ -24,12 +28,46 @@ pub(crate) fn finite(field: &'static str, values: &[f64]) -> Result<(), Error> {
 #[inline(never)]
 fn non_finite(field: &'static str, values: &[f64]) -> Error {
     let index = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
-    Error::NonFinite { field, index, value: values[index] }
+    Error::NonFinite { field, index, value: values.get(index).copied().unwrap_or(f64::NAN) }
+}
+
+/// A configuration: finite, and its attitude quaternion (if the model has
+/// one) of unit norm within [`QUATERNION_TOLERANCE`]. Returns q with the
+/// quaternion normalised, which every function of the model then uses.
+#[inline(always)]
+pub(crate) fn configuration<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    field: &'static str,
+    q: &SVector<f64, NQ>,
+) -> Result<SVector<f64, NQ>, Error> {
+    finite(field, q.as_slice())?;
+    let mut q = *q;
+    if let Some(i) = G::QUATERNION {
+        let norm = ComplexField::sqrt(q[i] * q[i] + q[i + 1] * q[i + 1] + q[i + 2] * q[i + 2] + q[i + 3] * q[i + 3]);
+        if (norm - 1.0).abs() > QUATERNION_TOLERANCE || norm.is_nan() {
+            return Err(Error::QuaternionNotUnit { field, norm });
+        }
+        for k in i..i + 4 {
+            q[k] /= norm;
+        }
+    }
+    Ok(q)
 }
 
 /// `u` must be finite and every tendon tension non-negative.
 #[inline(always)]
-pub(crate) fn input<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+pub(crate) fn input<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
     u: &[f64],
 ) -> Result<(), Error> {
     finite("u", u)?;
@@ -41,28 +79,42 @@ pub(crate) fn input<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: us
     Ok(())
 }
 
-/// A state and the input acting on it: q, qd finite, u a valid input.
+/// A state and the input acting on it: q a valid configuration, v finite,
+/// u a valid input. Returns the normalised configuration.
 #[inline(always)]
-pub(crate) fn state<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+pub(crate) fn state<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
     q: &SVector<f64, NQ>,
-    qd: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
     u: &SVector<f64, NU>,
-) -> Result<(), Error> {
-    finite("q", q.as_slice())?;
-    finite("qd", qd.as_slice())?;
-    input::<G, NQ, NU, NF>(u.as_slice())
+) -> Result<SVector<f64, NQ>, Error> {
+    let q = configuration::<G, NQ, NV, NU, NF>("q", q)?;
+    finite("v", v.as_slice())?;
+    input::<G, NQ, NV, NU, NF>(u.as_slice())?;
+    Ok(q)
 }
 
 /// One sample of a sample-by-sample estimator: a finite time and a state.
 #[inline(always)]
-pub(crate) fn sample<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+pub(crate) fn sample<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
     t: f64,
     q: &SVector<f64, NQ>,
-    qd: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
     u: &SVector<f64, NU>,
-) -> Result<(), Error> {
+) -> Result<SVector<f64, NQ>, Error> {
     finite("t", &[t])?;
-    state::<G, NQ, NU, NF>(q, qd, u)
+    state::<G, NQ, NV, NU, NF>(q, v, u)
 }
 
 /// Results of generated code must be finite when the inputs were.
@@ -83,8 +135,8 @@ mod tests {
         assert_eq!(finite("q", &[0.0, 1.0, -2.0]), Ok(()));
         let err = finite("q", &[0.0, f64::NAN, f64::INFINITY]).unwrap_err();
         assert!(matches!(err, Error::NonFinite { field: "q", index: 1, .. }));
-        let err = finite("qd", &[0.0, 1.0, f64::NEG_INFINITY]).unwrap_err();
-        assert!(matches!(err, Error::NonFinite { field: "qd", index: 2, .. }));
+        let err = finite("v", &[0.0, 1.0, f64::NEG_INFINITY]).unwrap_err();
+        assert!(matches!(err, Error::NonFinite { field: "v", index: 2, .. }));
     }
 
     #[test]

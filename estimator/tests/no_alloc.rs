@@ -10,7 +10,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use estimator::nalgebra::SVector;
-use estimator::{DynamicEstimator, FilteredDynamicEstimator, GeneratedModel, Model, MomentumObserver, Workspace};
+use estimator::{
+    DynamicEstimator, FilteredDynamicEstimator, GeneratedModel, Model, MomentumObserver, StaticEstimator, Workspace,
+};
 
 struct Counting;
 
@@ -37,22 +39,33 @@ fn allocations_during(f: impl FnOnce()) -> usize {
     ALLOCATIONS.with(Cell::get) - before
 }
 
-fn estimate_paths<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>() {
-    let model = Model::<G, NQ, NU, NF>::with_defaults();
-    let q = SVector::<f64, NQ>::from_fn(|i, _| 0.1 * i as f64);
-    let qd = SVector::<f64, NQ>::from_fn(|i, _| -0.05 * i as f64);
+fn estimate_paths<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>() {
+    let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
+    // A valid configuration for every model: a unit quaternion where there is one.
+    let mut q = SVector::<f64, NQ>::from_fn(|i, _| 0.1 * i as f64);
+    if let Some(i) = G::QUATERNION {
+        q.fixed_rows_mut::<4>(i).copy_from(&estimator::nalgebra::Vector4::new(1.0, 0.0, 0.0, 0.0));
+    }
+    let qd = SVector::<f64, NV>::from_fn(|i, _| -0.05 * i as f64);
     let u = SVector::<f64, NU>::from_element(1.0);
     let mut bad = q;
     bad[1] = f64::NAN;
     // Construction is outside the measured region only because Model and
     // Workspace are plain values; they do not allocate either.
     let count = allocations_during(|| {
-        let mut ws = Workspace::<G, NQ, NU, NF>::new();
+        let mut ws = Workspace::<G, NQ, NV, NU, NF>::new();
         let mut estimator = DynamicEstimator::new(model);
         let mut arm_only = DynamicEstimator::arm_only(model);
         let mut weighted = DynamicEstimator::weighted(model, SVector::repeat(2.0)).unwrap();
         let mut observer = MomentumObserver::new(model, 5.0).unwrap();
         let mut filtered = FilteredDynamicEstimator::new(model, 5.0).unwrap();
+        let mut stat = StaticEstimator::new(model);
         for k in 0..100 {
             let t = k as f64 * 1e-3;
             let qdk = qd * (1.0 + t);
@@ -63,6 +76,7 @@ fn estimate_paths<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usiz
             std::hint::black_box(weighted.update(t, &q, &qdk, &u).unwrap().copied());
             std::hint::black_box(observer.update(t, &q, &qdk, &u).unwrap().copied());
             std::hint::black_box(filtered.update(t, &q, &qdk, &u).unwrap().copied());
+            std::hint::black_box(stat.update(t, &q, &qdk, &u).unwrap().copied());
             std::hint::black_box(observer.update(t, &q, &qdk, &u).unwrap_err());
             std::hint::black_box(
                 estimator::compute_forward_dynamics(&model, &mut ws, &q, &qd, &u, &SVector::zeros()).unwrap(),
@@ -78,8 +92,8 @@ fn estimate_paths<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usiz
 #[test]
 fn estimate_paths_allocate_nothing() {
     macro_rules! check {
-        ($name:ident, $ty:ty, $nq:literal, $nu:literal, $nf:literal) => {
-            estimate_paths::<$ty, $nq, $nu, $nf>();
+        ($name:ident, $ty:ty, $nq:literal, $nv:literal, $nu:literal, $nf:literal) => {
+            estimate_paths::<$ty, $nq, $nv, $nu, $nf>();
         };
     }
     estimator::for_each_model!(check);

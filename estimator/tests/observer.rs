@@ -3,11 +3,11 @@
 
 use estimator::nalgebra::{SVector, Vector4};
 use estimator::planar4::{Model, Params, Workspace};
-use estimator::{Error, FilteredDynamicEstimator, MomentumObserver};
+use estimator::{Error, FilteredDynamicEstimator, ForceEstimator, MomentumObserver, Parameters};
 
 type Q = SVector<f64, 7>;
 
-/// A configuration held still: qd = 0 at every sample, so p is constant and
+/// A configuration held still: v = 0 at every sample, so p is constant and
 /// the whole imbalance G + K - A u is an external generalised force that
 /// does not change. The continuous observer's response to it is
 /// r(t) = (1 - exp(-K t)) tau; the discrete update must land on it exactly.
@@ -103,4 +103,39 @@ fn filtered_dynamic_estimate_is_the_dynamic_estimate_low_passed() {
     let before = settled * a + fixed.force * (1.0 - a);
     let expected = before * a + target.force * (1.0 - a);
     assert!((e.force - expected).norm() < 1e-12, "{} vs {expected}", e.force);
+}
+
+#[test]
+fn a_parameter_change_keeps_the_residual_and_reads_as_no_force() {
+    // A base gliding at 1 m/s with no gravity, damping or input: nothing
+    // acts, and the residual stays zero. A heavier base from then on
+    // (a payload picked up) changes p = M v; the observer re-evaluates its
+    // last momentum with the new mass, so the change is not read as an
+    // impulse (integrated naively it would be 0.3 N s over 1 ms).
+    let mut p = Params::default();
+    for (i, spec) in Params::specs().iter().enumerate() {
+        if spec.name.contains("damping") || spec.name == "gravity" {
+            p.as_mut_slice()[i] = 0.0;
+        }
+    }
+    let mut obs = MomentumObserver::new(Model::new(p).unwrap(), 5.0).unwrap();
+    let mut v = Q::zeros();
+    v[0] = 1.0;
+    let u = Vector4::zeros();
+    for k in 0..10 {
+        obs.update(k as f64 * 1e-3, &Q::zeros(), &v, &u).unwrap();
+    }
+    assert!(obs.residual().norm() < 1e-12);
+    let mut heavier = p;
+    heavier.base_mass += 0.3;
+    ForceEstimator::set_parameters(&mut obs, heavier.as_slice()).unwrap();
+    for k in 10..20 {
+        let e = *obs.update(k as f64 * 1e-3, &Q::zeros(), &v, &u).unwrap().unwrap();
+        assert!(e.force.norm() < 1e-9, "sample {k}: {}", e.force);
+    }
+    // An invalid set is refused and keeps the old parameters.
+    let mut bad = heavier;
+    bad.link1_length = 0.0;
+    assert!(ForceEstimator::set_parameters(&mut obs, bad.as_slice()).is_err());
+    assert_eq!(obs.model().params().base_mass, heavier.base_mass);
 }

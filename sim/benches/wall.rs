@@ -16,13 +16,13 @@ use sim::scenario::{self, Scenario, Source};
 
 const REPEATS: usize = 15;
 
-type Wall = Scenario<Planar4, 7, 4, 2>;
+type Wall = Scenario<Planar4, 7, 7, 4, 2>;
 
 fn run_once(sc: &Wall, settings: Settings) -> usize {
-    let run =
-        sim::simulate::simulate_with(sc, &EstimatorSpec::all(sc.estimators), settings).expect("the wall scenario runs");
+    let run = sim::simulate::simulate_with(sc, &EstimatorSpec::all(sc.estimators), settings, |_| {})
+        .expect("the wall scenario runs");
     let mut log = Vec::with_capacity(10 << 20);
-    sim::log::write_csv::<Planar4, 7, 4, 2>(&run, &mut log).expect("CSV into memory");
+    sim::log::write_csv::<Planar4, 7, 7, 4, 2>(&run, &mut log).expect("CSV into memory");
     log.len()
 }
 
@@ -48,7 +48,7 @@ fn report(name: &str, sc: &Wall, settings: Settings, repeats: usize) {
 
 fn main() {
     let source = Source::load("wall").unwrap();
-    let sc = scenario::check::<Planar4, 7, 4, 2>(&source, source.parse().unwrap()).unwrap();
+    let sc = scenario::check::<Planar4, 7, 7, 4, 2>(&source, source.parse().unwrap(), &Default::default()).unwrap();
     let radau = Settings { method: Method::Radau5, ..Settings::SIMULATION };
     let mut crit = Criterion::default().sample_size(10).configure_from_args();
     crit.bench_function("planar4_wall_10s_simulate_and_log", |b| {

@@ -10,16 +10,54 @@
 //! M_theta,theta at q = 0, the altitude loop the total mass M_x,x.
 
 use estimator::nalgebra::{DMatrix, DVector, SVector};
+use estimator::structure::BaseKind;
 use estimator::{GeneratedModel, InputKind, Model, Parameters, Workspace};
 use serde::Deserialize;
 
 use crate::lqr::{lqr, LqrError};
 
+/// A scenario's controller settings, by base kind.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ControllerSettings {
+    /// The paper's planar cascade.
+    Planar(PlanarSettings),
+}
+
+impl ControllerSettings {
+    /// The settings of a scenario's `[controller]` table for model `G`
+    /// (defaults for every key it leaves out); (key, problem) on error.
+    pub fn from_table<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        table: Option<&toml::Table>,
+    ) -> Result<Self, (String, String)> {
+        match G::STRUCTURE.base {
+            BaseKind::Planar => {
+                let settings: PlanarSettings = match table {
+                    Some(t) => toml::Value::Table(t.clone())
+                        .try_into()
+                        .map_err(|e: toml::de::Error| (String::new(), e.message().to_string()))?,
+                    None => PlanarSettings::default(),
+                };
+                settings.check()?;
+                Ok(ControllerSettings::Planar(settings))
+            }
+            BaseKind::Spatial => {
+                Err((String::new(), format!("{} has a spatial base: no controller for it yet", G::NAME)))
+            }
+        }
+    }
+}
+
 /// Gains and weights, with defaults from Bryson's rule (weight = 1 / largest
 /// acceptable value squared).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
-pub struct ControllerSettings {
+pub struct PlanarSettings {
     /// Lateral PD: desired acceleration a = kp (x_ref - x) - kd xd [1/s^2].
     pub lateral_kp: f64,
     /// [1/s]
@@ -36,7 +74,7 @@ pub struct ControllerSettings {
     pub altitude_r: f64,
 }
 
-impl Default for ControllerSettings {
+impl Default for PlanarSettings {
     fn default() -> Self {
         Self {
             lateral_kp: 1.0,
@@ -52,7 +90,7 @@ impl Default for ControllerSettings {
     }
 }
 
-impl ControllerSettings {
+impl PlanarSettings {
     /// (key, problem) of the first invalid setting.
     pub fn check(&self) -> Result<(), (String, String)> {
         let positive = [
@@ -108,10 +146,16 @@ impl From<estimator::Error> for ControllerError {
 
 /// The cascade for a base with coordinates (x, y, theta) and rotors whose
 /// thrusts act along the base's up axis.
-pub struct PlanarCascade<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
-    model: Model<G, NQ, NU, NF>,
-    ws: Workspace<G, NQ, NU, NF>,
-    settings: ControllerSettings,
+pub struct PlanarCascade<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+> {
+    model: Model<G, NQ, NV, NU, NF>,
+    ws: Workspace<G, NQ, NV, NU, NF>,
+    settings: PlanarSettings,
     k_pitch: [f64; 2],
     k_altitude: [f64; 3],
     mass: f64,
@@ -126,16 +170,18 @@ const X: usize = 0;
 const Y: usize = 1;
 const THETA: usize = 2;
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> PlanarCascade<G, NQ, NU, NF> {
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    PlanarCascade<G, NQ, NV, NU, NF>
+{
     /// `tensions`: the tendon inputs' values (thrust entries ignored);
     /// `rate`: control rate [Hz].
     pub fn new(
-        model: Model<G, NQ, NU, NF>,
-        settings: ControllerSettings,
+        model: Model<G, NQ, NV, NU, NF>,
+        settings: PlanarSettings,
         tensions: SVector<f64, NU>,
         rate: f64,
     ) -> Result<Self, ControllerError> {
-        if NQ < 3 || G::COORDINATES[..3] != ["x", "y", "theta"] || NF != 2 {
+        if NQ < 3 || NV != NQ || G::COORDINATES[..3] != ["x", "y", "theta"] || NF != 2 {
             return Err(ControllerError::Unsupported(format!(
                 "the planar cascade needs base coordinates x, y, theta and a planar force; {} has {}",
                 G::NAME,
@@ -151,7 +197,7 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
             )));
         }
         let mut ws = Workspace::new();
-        let m = estimator::compute_mass_matrix(&model, &mut ws, &SVector::zeros())?;
+        let m = estimator::compute_mass_matrix(&model, &mut ws, &SVector::<f64, NQ>::zeros())?;
         let (mass, inertia) = (m[(X, X)], m[(THETA, THETA)]);
         let gravity = model.params().get("gravity").unwrap_or(9.81);
 
@@ -208,7 +254,7 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
     pub fn update(
         &mut self,
         q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
+        qd: &SVector<f64, NV>,
         reference: &SVector<f64, NF>,
     ) -> Result<SVector<f64, NU>, ControllerError> {
         let s = &self.settings;
@@ -247,5 +293,50 @@ impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: 
             self.integral += error * self.dt;
         }
         Ok(u)
+    }
+}
+
+/// The controller a scenario flies with.
+pub enum Controller<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+> {
+    /// The paper's planar cascade.
+    Planar(Box<PlanarCascade<G, NQ, NV, NU, NF>>),
+}
+
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    Controller<G, NQ, NV, NU, NF>
+{
+    /// The controller for `settings`; `tensions`: the tendon inputs'
+    /// values (thrust entries ignored); `rate`: control rate [Hz].
+    pub fn new(
+        model: Model<G, NQ, NV, NU, NF>,
+        settings: &ControllerSettings,
+        tensions: SVector<f64, NU>,
+        rate: f64,
+    ) -> Result<Self, ControllerError> {
+        match settings {
+            ControllerSettings::Planar(s) => {
+                Ok(Controller::Planar(Box::new(PlanarCascade::new(model, s.clone(), tensions, rate)?)))
+            }
+        }
+    }
+
+    /// The commanded input at state (q, v) for the base position
+    /// `reference` and heading `yaw` [rad] (spatial bases).
+    pub fn update(
+        &mut self,
+        q: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
+        reference: &SVector<f64, NF>,
+        _yaw: f64,
+    ) -> Result<SVector<f64, NU>, ControllerError> {
+        match self {
+            Controller::Planar(c) => c.update(q, v, reference),
+        }
     }
 }

@@ -90,3 +90,88 @@ mod tests {
         assert!((g - Vector2::new(6.0 * 0.3 - 1.2, 0.3 + 4.8)).abs().max() < 1e-9);
     }
 }
+
+/// Central differences on a model's configuration manifold: q moves as
+/// q (+) h v (the exponential map of `estimator::manifold`, which keeps a
+/// quaternion unit), so a derivative "along v" is what a speed v does.
+pub mod manifold {
+    use estimator::nalgebra::{DMatrix, DVector, SVector};
+    use estimator::GeneratedModel;
+
+    use super::STEP;
+
+    /// q (+) h v.
+    pub fn step<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        q: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
+        h: f64,
+    ) -> SVector<f64, NQ> {
+        estimator::manifold::integrate::<G, NQ, NV, NU, NF>(q, v, h)
+    }
+
+    /// d/ds f(q (+) s v) at s = 0, f any vector-valued function.
+    pub fn along<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        E,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        q: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
+        h: f64,
+        mut f: impl FnMut(&SVector<f64, NQ>) -> Result<DVector<f64>, E>,
+    ) -> Result<DVector<f64>, E> {
+        let plus = f(&step::<G, NQ, NV, NU, NF>(q, v, h))?;
+        let minus = f(&step::<G, NQ, NV, NU, NF>(q, v, -h))?;
+        Ok((plus - minus) / (2.0 * h))
+    }
+
+    /// The Jacobian of f with respect to the speeds at q: column j is f's
+    /// derivative along the unit speed e_j.
+    pub fn jacobian<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        E,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        q: &SVector<f64, NQ>,
+        mut f: impl FnMut(&SVector<f64, NQ>) -> Result<DVector<f64>, E>,
+    ) -> Result<DMatrix<f64>, E> {
+        let mut columns = Vec::with_capacity(NV);
+        for j in 0..NV {
+            let e = SVector::<f64, NV>::from_fn(|i, _| f64::from(u8::from(i == j)));
+            columns.push(along::<G, E, NQ, NV, NU, NF>(q, &e, STEP, &mut f)?);
+        }
+        Ok(DMatrix::from_columns(&columns))
+    }
+
+    /// The right Jacobian of SO(3), J_r(phi): the body angular velocity of
+    /// R0 exp([phi]x) is J_r(phi) phi'. Used to write a spatial model's
+    /// kinetic energy in chart coordinates around a configuration.
+    pub fn right_jacobian(phi: &estimator::nalgebra::Vector3<f64>) -> estimator::nalgebra::Matrix3<f64> {
+        use estimator::nalgebra::Matrix3;
+        let angle = phi.norm();
+        let k = phi.cross_matrix();
+        if angle < 1e-2 {
+            // The closed form cancels catastrophically for the small angles
+            // of a finite-difference stencil (1 - cos 2e-5 keeps 6 digits);
+            // the series is exact to rounding below 0.01 rad.
+            let a2 = angle * angle;
+            let c1 = 0.5 - a2 / 24.0 + a2 * a2 / 720.0;
+            let c2 = 1.0 / 6.0 - a2 / 120.0 + a2 * a2 / 5040.0;
+            return Matrix3::identity() - k * c1 + k * k * c2;
+        }
+        Matrix3::identity() - k * ((1.0 - angle.cos()) / (angle * angle))
+            + k * k * ((angle - angle.sin()) / (angle * angle * angle))
+    }
+}

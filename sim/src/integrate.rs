@@ -20,7 +20,7 @@ use differential_equations::prelude::*;
 use differential_equations::solout::Solout;
 use estimator::GeneratedModel;
 
-use crate::plant::{Plant, State};
+use crate::plant::{Plant, PlantState};
 
 /// Integration method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -102,8 +102,15 @@ pub struct Integrator {
 
 /// Output hook: keeps the last point and stops at the first crossing of the
 /// switching function from positive to non-positive.
-struct SwitchWatch<'p, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
-    plant: &'p Plant<'p, G, NQ, NU, NF>,
+struct SwitchWatch<
+    'p,
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+> {
+    plant: &'p Plant<'p, G, NQ, NV, NU, NF>,
     g_prev: Option<f64>,
     h_last: &'p Cell<f64>,
     /// End of the interval: the step that lands on it is cut short and
@@ -111,20 +118,20 @@ struct SwitchWatch<'p, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU:
     t_end: f64,
 }
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> Solout<f64, State<NQ>>
-    for SwitchWatch<'_, G, NQ, NU, NF>
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    Solout<f64, PlantState<NQ, NV>> for SwitchWatch<'_, G, NQ, NV, NU, NF>
 {
     fn solout<I>(
         &mut self,
         t_curr: f64,
         t_prev: f64,
-        y_curr: &State<NQ>,
-        y_prev: &State<NQ>,
+        y_curr: &PlantState<NQ, NV>,
+        y_prev: &PlantState<NQ, NV>,
         interpolator: &mut I,
-        solution: &mut Solution<f64, State<NQ>>,
-    ) -> ControlFlag<f64, State<NQ>>
+        solution: &mut Solution<f64, PlantState<NQ, NV>>,
+    ) -> ControlFlag<f64, PlantState<NQ, NV>>
     where
-        I: Interpolation<f64, State<NQ>> + ?Sized,
+        I: Interpolation<f64, PlantState<NQ, NV>> + ?Sized,
     {
         let g_curr = self.plant.switching(y_curr);
         let g_prev = *self.g_prev.get_or_insert_with(|| self.plant.switching(y_prev));
@@ -174,18 +181,25 @@ impl Integrator {
 
     /// Integrates `plant` from (t0, y0) to t1, restarting at every contact
     /// event; returns the state at t1.
-    pub fn advance<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    pub fn advance<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
         &mut self,
-        plant: &mut Plant<'_, G, NQ, NU, NF>,
+        plant: &mut Plant<'_, G, NQ, NV, NU, NF>,
         t0: f64,
         t1: f64,
-        y0: &State<NQ>,
-    ) -> Result<State<NQ>, IntegrationError> {
+        y0: &PlantState<NQ, NV>,
+    ) -> Result<PlantState<NQ, NV>, IntegrationError> {
         let (mut t, mut y) = (t0, *y0);
         let mut events = 0;
         while t < t1 {
             let (t_end, y_end, interrupted) = self.solve_frozen(plant, t, t1, &y)?;
-            (t, y) = (t_end, y_end);
+            // The restart is an accepted point: the attitude goes back onto the unit sphere.
+            (t, y) = (t_end, plant.normalized(&y_end).map_err(IntegrationError::Model)?);
             if !interrupted {
                 break;
             }
@@ -199,13 +213,19 @@ impl Integrator {
         Ok(y)
     }
 
-    fn solve_frozen<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    fn solve_frozen<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
         &mut self,
-        plant: &Plant<'_, G, NQ, NU, NF>,
+        plant: &Plant<'_, G, NQ, NV, NU, NF>,
         t0: f64,
         t1: f64,
-        y0: &State<NQ>,
-    ) -> Result<(f64, State<NQ>, bool), IntegrationError> {
+        y0: &PlantState<NQ, NV>,
+    ) -> Result<(f64, PlantState<NQ, NV>, bool), IntegrationError> {
         let s = self.settings;
         let h0 = self.h_next.get().min(t1 - t0);
         let watch = SwitchWatch { plant, g_prev: None, h_last: &self.h_next, t_end: t1 };
@@ -252,17 +272,17 @@ impl Integrator {
     }
 }
 
-fn run<G, M, const NQ: usize, const NU: usize, const NF: usize>(
-    plant: &Plant<'_, G, NQ, NU, NF>,
+fn run<G, M, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    plant: &Plant<'_, G, NQ, NV, NU, NF>,
     t0: f64,
     t1: f64,
-    y0: &State<NQ>,
-    watch: SwitchWatch<'_, G, NQ, NU, NF>,
+    y0: &PlantState<NQ, NV>,
+    watch: SwitchWatch<'_, G, NQ, NV, NU, NF>,
     method: M,
-) -> Result<Solution<f64, State<NQ>>, differential_equations::error::Error<f64, State<NQ>>>
+) -> Result<Solution<f64, PlantState<NQ, NV>>, differential_equations::error::Error<f64, PlantState<NQ, NV>>>
 where
-    G: GeneratedModel<NQ, NU, NF>,
-    M: OrdinaryNumericalMethod<f64, State<NQ>> + Interpolation<f64, State<NQ>>,
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    M: OrdinaryNumericalMethod<f64, PlantState<NQ, NV>> + Interpolation<f64, PlantState<NQ, NV>>,
 {
     IVP::ode(plant, t0, t1, *y0).method(method).solout(watch).solve()
 }

@@ -2,15 +2,19 @@
 //! so the same code serves every model; they follow the convention
 //! `am estimate` reads (a row's inputs act from that row's t on).
 //!
-//! Columns: `t`; the true state (`x, y, theta, q1.. , xd, yd, thetad, q1d..`);
+//! Columns (MODEL.md): `t`; the true state, coordinates then speeds
+//! (planar4: `x, y, theta, q1..q4, xd, yd, thetad, q1d..q4d`; spatial4:
+//! `x, y, z, qw, qx, qy, qz, a1, b1, .., vx, vy, vz, wx, wy, wz, a1d, b1d, ..`);
 //! the state the estimators saw (`<name>_measured`); the commanded inputs
 //! (`u1, u2, tau_t1, tau_t2`) and those the rotors produced
 //! (`<name>_actual`); the true contact force (`fx_true, fy_true`); every
 //! estimate (`fx_static, fy_static, fx_dynamic, ...`, NaN while a method
 //! warms up; `fx_dynamic_filtered`, `fx_momentum`, `fx_arm_only`,
-//! `fx_weighted` likewise); the end effector (`x_ee, y_ee, xd_ee, yd_ee`); the deepest
-//! `penetration` over all walls [m]; and `sigma_min`, the smallest singular
-//! value of J_EE^T at the measured configuration.
+//! `fx_weighted` likewise); the end effector (`x_ee, y_ee, xd_ee, yd_ee`);
+//! the deepest `penetration` over all walls [m]; `sigma_min`, the smallest
+//! singular value of J_EE^T at the measured configuration; and per method
+//! `resolved_<method>`, 1 when the estimate resolved every force direction
+//! at the stated generalised-force noise, 0 when not, NaN before the first.
 
 use std::io::Write;
 
@@ -18,21 +22,16 @@ use estimator::GeneratedModel;
 
 use crate::simulate::Run;
 
-/// Name of the velocity column of coordinate `name` (`x` -> `xd`).
-pub fn rate_column(name: &str) -> String {
-    format!("{name}d")
-}
-
 /// Spatial axis names from the force axes (`fx` -> `x`).
 pub fn axes<const NF: usize>(force_axes: &[&str; NF]) -> Vec<String> {
     force_axes.iter().map(|a| a.trim_start_matches('f').to_string()).collect()
 }
 
-pub fn header<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    run: &Run<NQ, NU, NF>,
+pub fn header<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    run: &Run<NQ, NV, NU, NF>,
 ) -> Vec<String> {
     let q: Vec<String> = G::COORDINATES.iter().map(|c| c.to_string()).collect();
-    let qd: Vec<String> = G::COORDINATES.iter().map(|c| rate_column(c)).collect();
+    let qd: Vec<String> = G::VELOCITIES.iter().map(|c| c.to_string()).collect();
     let u: Vec<String> = G::INPUTS.iter().map(|i| i.name.to_string()).collect();
     let axes = axes(&G::FORCE_AXES);
     let mut h = vec!["t".to_string()];
@@ -46,25 +45,34 @@ pub fn header<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, c
         h.extend(G::FORCE_AXES.iter().map(|a| format!("{a}_{}", spec.method.column())));
     }
     h.extend(axes.iter().map(|a| format!("{a}_ee")));
-    h.extend(axes.iter().map(|a| format!("{}_ee", rate_column(a))));
+    h.extend(axes.iter().map(|a| format!("{a}d_ee")));
     h.push("penetration".into());
     h.push("sigma_min".into());
+    for spec in &run.estimators {
+        h.push(format!("resolved_{}", spec.method.column()));
+    }
     h
 }
 
 /// Writes the whole run as CSV.
-pub fn write_csv<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    run: &Run<NQ, NU, NF>,
+pub fn write_csv<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    run: &Run<NQ, NV, NU, NF>,
     out: impl Write,
 ) -> Result<(), csv::Error> {
     let mut w = csv::Writer::from_writer(out);
-    w.write_record(header::<G, NQ, NU, NF>(run))?;
+    w.write_record(header::<G, NQ, NV, NU, NF>(run))?;
     let mut row: Vec<f64> = Vec::new();
     let mut field = ryu::Buffer::new();
     for (k, s) in run.samples.iter().enumerate() {
         row.clear();
         row.push(s.t);
-        row.extend(s.q.iter().chain(&s.qd).chain(&s.q_measured).chain(&s.qd_measured));
+        row.extend(s.q.iter().chain(&s.v).chain(&s.q_measured).chain(&s.v_measured));
         row.extend(s.u_commanded.iter().chain(&s.u_actual).chain(&s.force));
         let mut sigma_min = f64::NAN;
         for column in &run.estimates {
@@ -81,6 +89,9 @@ pub fn write_csv<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize
         row.extend(s.ee_position.iter().chain(&s.ee_velocity));
         row.push(s.penetration);
         row.push(sigma_min);
+        row.extend(
+            run.estimates.iter().map(|column| column[k].map_or(f64::NAN, |e| f64::from(u8::from(e.resolved())))),
+        );
         for v in &row {
             w.write_field(format_f64(&mut field, *v))?;
         }

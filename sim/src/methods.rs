@@ -2,7 +2,7 @@
 
 use estimator::nalgebra::SVector;
 use estimator::{
-    DynamicEstimator, FilteredDynamicEstimator, ForceEstimator, GeneratedModel, Model, MomentumObserver,
+    DynamicEstimator, FilteredDynamicEstimator, ForceEstimator, GeneratedModel, Model, MomentumObserver, Resolution,
     StaticEstimator, Workspace,
 };
 
@@ -49,12 +49,20 @@ impl Method {
         matches!(self, Method::DynamicFiltered | Method::Momentum)
     }
 
-    /// A fresh estimator of this method for `model`.
-    pub fn build<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+    /// A fresh estimator of this method for `model`, with the settings'
+    /// resolution threshold.
+    pub fn build<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
         self,
-        model: Model<G, NQ, NU, NF>,
-        settings: &EstimatorSettings<NQ>,
-    ) -> Result<Box<dyn ForceEstimator<NQ, NU, NF>>, estimator::Error> {
+        model: Model<G, NQ, NV, NU, NF>,
+        settings: &EstimatorSettings<NV>,
+    ) -> Result<Box<dyn ForceEstimator<NQ, NV, NU, NF>>, estimator::Error> {
+        let model = model.with_resolution(settings.resolution)?;
         Ok(match self {
             Method::Static => Box::new(StaticEstimator::new(model)),
             Method::Dynamic => Box::new(DynamicEstimator::new(model)),
@@ -74,52 +82,60 @@ impl Method {
 
 /// One estimator to run: a method and its settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct EstimatorSpec<const NQ: usize> {
+pub struct EstimatorSpec<const NV: usize> {
     pub method: Method,
-    pub settings: EstimatorSettings<NQ>,
+    pub settings: EstimatorSettings<NV>,
 }
 
-impl<const NQ: usize> EstimatorSpec<NQ> {
+impl<const NV: usize> EstimatorSpec<NV> {
     /// Every method with the same settings.
-    pub fn all(settings: EstimatorSettings<NQ>) -> Vec<Self> {
+    pub fn all(settings: EstimatorSettings<NV>) -> Vec<Self> {
         Method::ALL.iter().map(|&method| Self { method, settings }).collect()
     }
 
-    pub fn build<G: GeneratedModel<NQ, NU, NF>, const NU: usize, const NF: usize>(
+    pub fn build<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
         &self,
-        model: Model<G, NQ, NU, NF>,
-    ) -> Result<Box<dyn ForceEstimator<NQ, NU, NF>>, estimator::Error> {
+        model: Model<G, NQ, NV, NU, NF>,
+    ) -> Result<Box<dyn ForceEstimator<NQ, NV, NU, NF>>, estimator::Error> {
         self.method.build(model, &self.settings)
     }
 }
 
 /// Settings of the methods that need them.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct EstimatorSettings<const NQ: usize> {
+pub struct EstimatorSettings<const NV: usize> {
     /// Bandwidth of the momentum observer and of the filtered dynamic estimate [Hz].
     pub bandwidth: f64,
     /// Row weights of the weighted estimate; None: [`default_weights`].
-    pub weights: Option<SVector<f64, NQ>>,
+    pub weights: Option<SVector<f64, NV>>,
+    /// When an estimate resolves the force (every method).
+    pub resolution: Resolution,
 }
 
 /// The default observer and filter bandwidth [Hz]; `am study` measures the
 /// best one per noise level.
 pub const DEFAULT_BANDWIDTH: f64 = 10.0;
 
-impl<const NQ: usize> Default for EstimatorSettings<NQ> {
+impl<const NV: usize> Default for EstimatorSettings<NV> {
     fn default() -> Self {
-        Self { bandwidth: DEFAULT_BANDWIDTH, weights: None }
+        Self { bandwidth: DEFAULT_BANDWIDTH, weights: None, resolution: Resolution::DEFAULT }
     }
 }
 
 /// Weights that put every row of J_EE^T f = tau in newtons: row i divided
-/// by the end effector's lever about coordinate i, |J_EE[:, i]| at q = 0
-/// (1 for a base translation, the distance to the EE for an angle), so
-/// w_i = 1 / |J_EE[:, i](0)|^2.
-pub fn default_weights<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    model: &Model<G, NQ, NU, NF>,
-) -> Result<SVector<f64, NQ>, estimator::Error> {
-    let j = estimator::compute_ee_jacobian(model, &mut Workspace::new(), &SVector::zeros())?;
+/// by the end effector's lever about speed i, |J_EE[:, i]| at the zero
+/// configuration (1 for a base translation, the distance to the EE for an
+/// angle), so w_i = 1 / |J_EE[:, i]|^2.
+pub fn default_weights<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+) -> Result<SVector<f64, NV>, estimator::Error> {
+    let j = estimator::compute_ee_jacobian(model, &mut Workspace::new(), &zero_configuration::<G, NQ, NV, NU, NF>())?;
     Ok(SVector::from_fn(|i, _| {
         let lever = j.column(i).norm();
         if lever > 1e-9 {
@@ -128,4 +144,20 @@ pub fn default_weights<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU:
             0.0
         }
     }))
+}
+
+/// Every coordinate zero, except a unit quaternion's scalar part: the
+/// identity attitude, the arm hanging.
+pub fn zero_configuration<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>() -> SVector<f64, NQ> {
+    let mut q = SVector::zeros();
+    if let Some(i) = G::QUATERNION {
+        q[i] = 1.0;
+    }
+    q
 }

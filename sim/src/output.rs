@@ -14,9 +14,15 @@ use crate::{atomic, log, plot};
 
 /// Writes `<out>/<name>.csv`, `.png`, `.svg` and `<name>_summary.json`;
 /// returns their paths.
-pub fn write_all<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    scenario: &Scenario<G, NQ, NU, NF>,
-    run: &Run<NQ, NU, NF>,
+pub fn write_all<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    scenario: &Scenario<G, NQ, NV, NU, NF>,
+    run: &Run<NQ, NV, NU, NF>,
     summary: &Summary,
     out: &Path,
 ) -> Result<Vec<PathBuf>, String> {
@@ -25,7 +31,7 @@ pub fn write_all<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize
     let csv_path = stem.with_extension("csv");
     atomic::publish(&csv_path, |tmp| {
         let file = fs::File::create(tmp)?;
-        log::write_csv::<G, NQ, NU, NF>(run, io::BufWriter::new(file)).map_err(io::Error::other)
+        log::write_csv::<G, NQ, NV, NU, NF>(run, io::BufWriter::new(file)).map_err(io::Error::other)
     })
     .map_err(|e: io::Error| format!("{}: {e}", csv_path.display()))?;
 

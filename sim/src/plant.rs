@@ -1,10 +1,13 @@
-//! The simulated aerial manipulator as an ODE: state [q, qd], constant
+//! The simulated aerial manipulator as an ODE: state (q, v), constant
 //! input over an integration interval, contact with walls in a frozen mode.
 //!
-//! qdd = M^-1 (A u + J_EE^T f_contact - (C qd + D qd + G + K)), from the
-//! generated `forward_dynamics` function (Kane's M and bias forces, M
-//! solved by an unrolled Cholesky factorisation, one call per right-hand
-//! side); the end-effector state for the contact force from `ee_state`.
+//! q' = N(q) v and v' = M^-1 (A u + J_EE^T f_contact - (C v + D v + G + K)),
+//! both from the generated `forward_dynamics` function (Kane's M and bias
+//! forces, M solved by an unrolled Cholesky factorisation, one call per
+//! right-hand side); the end-effector state for the contact force from
+//! `ee_state`. A spatial model's quaternion is renormalised whenever the
+//! integrator restarts (every control step and contact event), and every
+//! right-hand side sees it normalised.
 //!
 //! Contact is integrated mode by mode: while a mode is frozen, each wall is
 //! either in contact (force max(0, k delta - d <n, xd>) n) or not (no force),
@@ -15,19 +18,78 @@
 use std::cell::{Cell, RefCell};
 
 use differential_equations::ode::ODE;
-use estimator::nalgebra::{SMatrix, SVector};
+use differential_equations::traits::State;
+use estimator::nalgebra::SVector;
 use estimator::{Error, GeneratedModel, Model, Workspace};
 
 use crate::contact::Wall;
 
-/// [q, qd] as the two columns of one matrix (dim NQ x 2).
-pub type State<const NQ: usize> = SMatrix<f64, NQ, 2>;
+/// The state: configuration q (dim NQ) and speeds v (dim NV).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantState<const NQ: usize, const NV: usize> {
+    /// Generalised coordinates.
+    pub q: SVector<f64, NQ>,
+    /// Generalised speeds.
+    pub v: SVector<f64, NV>,
+}
 
-pub fn state<const NQ: usize>(q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> State<NQ> {
-    let mut y = State::<NQ>::zeros();
-    y.set_column(0, q);
-    y.set_column(1, qd);
-    y
+impl<const NQ: usize, const NV: usize> PlantState<NQ, NV> {
+    pub fn new(q: SVector<f64, NQ>, v: SVector<f64, NV>) -> Self {
+        Self { q, v }
+    }
+}
+
+// The ODE crate's state interface: the two vectors back to back.
+impl<const NQ: usize, const NV: usize> State<f64> for PlantState<NQ, NV> {
+    fn len(&self) -> usize {
+        NQ + NV
+    }
+
+    fn get_component(&self, index: usize) -> f64 {
+        if index < NQ {
+            self.q[index]
+        } else {
+            self.v[index - NQ]
+        }
+    }
+
+    fn set_component(&mut self, index: usize, value: f64) {
+        if index < NQ {
+            self.q[index] = value;
+        } else {
+            self.v[index - NQ] = value;
+        }
+    }
+
+    fn map_components_mut<F>(&mut self, mut f: F)
+    where
+        F: FnMut(usize, &mut f64),
+    {
+        for (i, x) in self.q.iter_mut().enumerate() {
+            f(i, x);
+        }
+        for (i, x) in self.v.iter_mut().enumerate() {
+            f(NQ + i, x);
+        }
+    }
+
+    fn zeros_like(&self) -> Self {
+        Self::zeros()
+    }
+
+    fn zeros() -> Self {
+        Self { q: SVector::zeros(), v: SVector::zeros() }
+    }
+
+    fn mul_add_assign(&mut self, alpha: f64, other: &Self) {
+        self.q.axpy(alpha, &other.q, 1.0);
+        self.v.axpy(alpha, &other.v, 1.0);
+    }
+
+    fn scale_mut(&mut self, alpha: f64) {
+        self.q *= alpha;
+        self.v *= alpha;
+    }
 }
 
 /// End-effector kinematics and contact at one state.
@@ -52,32 +114,41 @@ pub struct InputHold<const NU: usize> {
     pub lag: f64,
     /// Which inputs lag (the rotor thrusts).
     pub lagged: [bool; NU],
-    /// What each input produces per unit commanded (thrust model errors); 1 when exact.
-    pub gain: SVector<f64, NU>,
 }
 
 impl<const NU: usize> InputHold<NU> {
     pub fn constant(u: SVector<f64, NU>) -> Self {
-        Self { t0: 0.0, commanded: u, start: u, lag: 0.0, lagged: [false; NU], gain: SVector::repeat(1.0) }
+        Self { t0: 0.0, commanded: u, start: u, lag: 0.0, lagged: [false; NU] }
     }
 
-    /// Actual input at time t in [t0, next sample]: the exact solution of
-    /// lag * du/dt = gain * commanded - u.
+    /// Input at time t in [t0, next sample]: the exact solution of
+    /// lag * du/dt = commanded - u.
     pub fn at(&self, t: f64) -> SVector<f64, NU> {
-        let target = self.commanded.component_mul(&self.gain);
         if self.lag <= 0.0 {
-            return target;
+            return self.commanded;
         }
         let decay = (-(t - self.t0) / self.lag).exp();
-        SVector::from_fn(
-            |i, _| if self.lagged[i] { target[i] + (self.start[i] - target[i]) * decay } else { target[i] },
-        )
+        SVector::from_fn(|i, _| {
+            let target = self.commanded[i];
+            if self.lagged[i] {
+                target + (self.start[i] - target) * decay
+            } else {
+                target
+            }
+        })
     }
 }
 
-pub struct Plant<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
-    model: &'a Model<G, NQ, NU, NF>,
-    ws: RefCell<Workspace<G, NQ, NU, NF>>,
+pub struct Plant<
+    'a,
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+> {
+    model: &'a Model<G, NQ, NV, NU, NF>,
+    ws: RefCell<Workspace<G, NQ, NV, NU, NF>>,
     walls: &'a [Wall<NF>],
     /// The input over the current interval.
     pub input: InputHold<NU>,
@@ -92,8 +163,10 @@ pub struct Plant<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: u
     error: Cell<Option<Error>>,
 }
 
-impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> Plant<'a, G, NQ, NU, NF> {
-    pub fn new(model: &'a Model<G, NQ, NU, NF>, walls: &'a [Wall<NF>]) -> Self {
+impl<'a, G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    Plant<'a, G, NQ, NV, NU, NF>
+{
+    pub fn new(model: &'a Model<G, NQ, NV, NU, NF>, walls: &'a [Wall<NF>]) -> Self {
         Self {
             model,
             ws: RefCell::new(Workspace::new()),
@@ -106,7 +179,7 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
         }
     }
 
-    pub fn model(&self) -> &'a Model<G, NQ, NU, NF> {
+    pub fn model(&self) -> &'a Model<G, NQ, NV, NU, NF> {
         self.model
     }
 
@@ -123,15 +196,20 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
         self.error.take()
     }
 
-    fn ee_position(&self, y: &State<NQ>) -> Result<SVector<f64, NF>, Error> {
-        estimator::compute_ee_position(self.model, &mut self.ws.borrow_mut(), &y.column(0).into_owned())
+    /// The state with its quaternion renormalised (a spatial model's
+    /// attitude drifts off the unit sphere by the integrator's error).
+    pub fn normalized(&self, y: &PlantState<NQ, NV>) -> Result<PlantState<NQ, NV>, Error> {
+        Ok(PlantState { q: estimator::manifold::normalize::<G, NQ, NV, NU, NF>(&y.q)?, v: y.v })
+    }
+
+    fn ee_position(&self, y: &PlantState<NQ, NV>) -> Result<SVector<f64, NF>, Error> {
+        estimator::compute_ee_position(self.model, &mut self.ws.borrow_mut(), &y.q)
     }
 
     /// Decides the contact mode from the state: a wall is in contact when
     /// the end effector is inside it, or on it and moving in.
-    pub fn set_mode_from_state(&mut self, y: &State<NQ>) -> Result<(), Error> {
-        let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
-        let (x, xd) = estimator::compute_ee_state(self.model, &mut self.ws.borrow_mut(), &q, &qd)?;
+    pub fn set_mode_from_state(&mut self, y: &PlantState<NQ, NV>) -> Result<(), Error> {
+        let (x, xd) = estimator::compute_ee_state(self.model, &mut self.ws.borrow_mut(), &y.q, &y.v)?;
         for (flag, wall) in self.contact.iter_mut().zip(self.walls) {
             *flag = wall.in_contact(&x, &xd);
         }
@@ -140,7 +218,7 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
 
     /// Flips the mode of the wall whose switching function is closest to
     /// zero: the one whose crossing ended the last integration at time t.
-    pub fn flip_mode_at_event(&mut self, t: f64, y: &State<NQ>) -> Result<(), Error> {
+    pub fn flip_mode_at_event(&mut self, t: f64, y: &PlantState<NQ, NV>) -> Result<(), Error> {
         let x = self.ee_position(y)?;
         let closest = self
             .walls
@@ -158,7 +236,7 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
     /// Positive while the frozen mode describes the state; crosses zero at
     /// contact onset (free wall, delta rising through 0) or release (wall in
     /// contact, delta falling through 0). +inf without walls.
-    pub fn switching(&self, y: &State<NQ>) -> f64 {
+    pub fn switching(&self, y: &PlantState<NQ, NV>) -> f64 {
         if self.walls.is_empty() {
             return f64::INFINITY;
         }
@@ -171,9 +249,8 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
     }
 
     /// End-effector state and the contact force acting in the frozen mode.
-    pub fn ee_state(&self, y: &State<NQ>) -> Result<EeState<NF>, Error> {
-        let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
-        let (position, velocity) = estimator::compute_ee_state(self.model, &mut self.ws.borrow_mut(), &q, &qd)?;
+    pub fn ee_state(&self, y: &PlantState<NQ, NV>) -> Result<EeState<NF>, Error> {
+        let (position, velocity) = estimator::compute_ee_state(self.model, &mut self.ws.borrow_mut(), &y.q, &y.v)?;
         let mut force = SVector::<f64, NF>::zeros();
         for (wall, &c) in self.walls.iter().zip(&self.contact) {
             if c {
@@ -183,31 +260,36 @@ impl<'a, G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const 
         Ok(EeState { position, velocity, force })
     }
 
-    /// Accelerations at time t in the frozen mode: the right-hand side.
-    pub fn accelerations(&self, t: f64, y: &State<NQ>) -> Result<SVector<f64, NQ>, Error> {
+    /// The state's rate at time t in the frozen mode: the right-hand side.
+    pub fn rates(&self, t: f64, y: &PlantState<NQ, NV>) -> Result<PlantState<NQ, NV>, Error> {
         // Without contact there is no wall force, and no need for the EE state.
         let walls = if self.contact.iter().any(|&c| c) { self.ee_state(y)?.force } else { SVector::zeros() };
         let force = walls + self.external_force;
-        let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
-        estimator::compute_forward_dynamics(self.model, &mut self.ws.borrow_mut(), &q, &qd, &self.input.at(t), &force)
+        let (qd, vd) = estimator::compute_forward_dynamics(
+            self.model,
+            &mut self.ws.borrow_mut(),
+            &y.q,
+            &y.v,
+            &self.input.at(t),
+            &force,
+        )?;
+        Ok(PlantState { q: qd, v: vd })
     }
 }
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> ODE<f64, State<NQ>>
-    for Plant<'_, G, NQ, NU, NF>
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    ODE<f64, PlantState<NQ, NV>> for Plant<'_, G, NQ, NV, NU, NF>
 {
-    fn diff(&self, t: f64, y: &State<NQ>, dydt: &mut State<NQ>) {
-        match self.accelerations(t, y) {
-            Ok(qdd) => {
-                dydt.set_column(0, &y.column(1));
-                dydt.set_column(1, &qdd);
-            }
+    fn diff(&self, t: f64, y: &PlantState<NQ, NV>, dydt: &mut PlantState<NQ, NV>) {
+        match self.rates(t, y) {
+            Ok(rates) => *dydt = rates,
             Err(e) => {
                 // NaN makes the step fail; the integrator reports the error.
                 if self.error.get().is_none() {
                     self.error.set(Some(e));
                 }
-                dydt.fill(f64::NAN);
+                dydt.q.fill(f64::NAN);
+                dydt.v.fill(f64::NAN);
             }
         }
     }

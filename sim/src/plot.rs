@@ -74,10 +74,10 @@ pub struct Figure {
 }
 
 impl Figure {
-    pub fn from_run<const NQ: usize, const NU: usize, const NF: usize>(
+    pub fn from_run<const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
         title: &str,
         axes: [String; 2],
-        run: &Run<NQ, NU, NF>,
+        run: &Run<NQ, NV, NU, NF>,
         walls: &[crate::contact::Wall<NF>],
     ) -> Figure {
         let pair = |v: &estimator::nalgebra::SVector<f64, NF>| (v[0], v[NF - 1]);

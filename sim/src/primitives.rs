@@ -39,14 +39,14 @@ fn squares(data: &[f64], count: usize) -> Vec<DMatrix<f64>> {
     data.chunks(n * n).map(|c| DMatrix::from_column_slice(n, n, c)).collect()
 }
 
-pub fn bodies<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    model: &Model<G, NQ, NU, NF>,
-    ws: &mut Workspace<G, NQ, NU, NF>,
+pub fn bodies<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    ws: &mut Workspace<G, NQ, NV, NU, NF>,
     q: &SVector<f64, NQ>,
 ) -> Result<Bodies, Error> {
     let sizes = G::function(FunctionId::Bodies).output_sizes;
     let mut out: Vec<Vec<f64>> = sizes.iter().map(|&n| vec![0.0; n]).collect();
-    let [m, c, r, i] = &mut out[..] else { unreachable!("bodies has four outputs (checked by build.rs)") };
+    let [m, c, r, i] = &mut out[..] else { unreachable!("bodies has four outputs (checked against spec.rs)") };
     ws.call(FunctionId::Bodies, [q.as_slice(), model.params().as_slice()], [m, c, r, i])?;
     let count = out[0].len();
     let space = out[1].len() / count;
@@ -58,14 +58,20 @@ pub fn bodies<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, c
     })
 }
 
-pub fn actuators<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    model: &Model<G, NQ, NU, NF>,
-    ws: &mut Workspace<G, NQ, NU, NF>,
+pub fn actuators<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    ws: &mut Workspace<G, NQ, NV, NU, NF>,
     q: &SVector<f64, NQ>,
 ) -> Result<Actuators, Error> {
     let sizes = G::function(FunctionId::Actuators).output_sizes;
     let mut out: Vec<Vec<f64>> = sizes.iter().map(|&n| vec![0.0; n]).collect();
-    let [pos, axis, len] = &mut out[..] else { unreachable!("actuators has three outputs (checked by build.rs)") };
+    let [pos, axis, len] = &mut out[..] else { unreachable!("actuators has three outputs (checked against spec.rs)") };
     ws.call(FunctionId::Actuators, [q.as_slice(), model.params().as_slice()], [pos, axis, len])?;
     let rotors = G::INPUTS.iter().filter(|i| i.kind == estimator::InputKind::Thrust).count();
     let space = out[0].len().checked_div(rotors).unwrap_or(0);

@@ -2,79 +2,125 @@
 //!
 //! Input: CSV with a header; the columns a model needs are found by name
 //! (any order, extra columns ignored): `t`, every coordinate (`x, y,
-//! theta, q1..`), every rate (`xd, yd, thetad, q1d..`) and every input
-//! (`u1, u2, tau_t1, tau_t2`), names from the model's manifest. A row's
-//! inputs act from that row's t until the next row (zero-order hold), as in
-//! the simulator's own log. Output: `t`, the force components (`fx, fy`)
-//! and `sigma_min`, one row per input row; NaN where the method has no
-//! estimate yet (the dynamic estimate's first row).
+//! theta, q1..`, or `x, y, z, qw, qx, qy, qz, a1, b1, ..`), every speed
+//! (`xd, yd, thetad, q1d..`, or `vx, vy, vz, wx, wy, wz, a1d, ..`) and every
+//! input (`u1, u2, tau_t1, tau_t2`), names from the model's manifest. A
+//! row's inputs act from that row's t until the next row (zero-order hold),
+//! as in the simulator's own log. Output: `t`, the force components (`fx,
+//! fy[, fz]`), `sigma_min` and `resolved`, one row per input row; NaN where
+//! the method has no estimate (the dynamic estimate's first row, a skipped
+//! row).
+//!
+//! Errors (each names its line and column, nothing is written): a missing
+//! or duplicated column, a cell that is not a finite number, a row with
+//! too few cells, time not strictly increasing, a negative tension, a
+//! quaternion off unit norm by more than 1e-3. Warnings (reported, the run
+//! goes on): a sample interval far shorter than the recent ones (the row
+//! gets no estimate) and a gap (differencing restarts after it).
 
 use std::io::Read;
 
 use estimator::nalgebra::SVector;
-use estimator::{GeneratedModel, InputKind, Model};
+use estimator::{Error, GeneratedModel, InputKind, Model};
 
-use crate::log::rate_column;
 use crate::methods::{EstimatorSettings, Method};
 
 /// At most this many problems are listed before the replay stops.
 pub const MAX_REPORTED: usize = 20;
 
-/// One output row: t, force (dim NF), sigma_min.
-pub type Row<const NF: usize> = (f64, SVector<f64, NF>, f64);
+/// One output row.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Row<const NF: usize> {
+    pub t: f64,
+    /// The estimate [N]; NaN without one.
+    pub force: SVector<f64, NF>,
+    pub sigma_min: f64,
+    /// Whether every force direction was resolved (None without an estimate).
+    pub resolved: Option<bool>,
+}
+
+/// A replay's output: the rows and what was worth saying about them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Replayed<const NF: usize> {
+    pub rows: Vec<Row<NF>>,
+    pub warnings: Vec<String>,
+}
 
 /// The column index of each quantity the model needs.
-struct Columns<const NQ: usize, const NU: usize> {
+struct Columns<const NQ: usize, const NV: usize, const NU: usize> {
     t: usize,
     q: [usize; NQ],
-    qd: [usize; NQ],
+    v: [usize; NV],
     u: [usize; NU],
 }
 
-fn columns<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+fn columns<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     header: &csv::StringRecord,
-) -> Result<Columns<NQ, NU>, String> {
+) -> Result<Columns<NQ, NV, NU>, Vec<String>> {
+    let mut problems = Vec::new();
+    for (i, name) in header.iter().enumerate() {
+        if let Some(j) = header.iter().skip(i + 1).position(|other| other.trim() == name.trim()) {
+            problems.push(format!(
+                "column {:?} appears twice (columns {} and {}): which one to use is ambiguous",
+                name.trim(),
+                i + 1,
+                i + j + 2
+            ));
+        }
+    }
     let find = |name: &str| header.iter().position(|h| h.trim() == name);
     let mut missing = Vec::new();
-    let mut need = |name: String| -> usize {
-        find(&name).unwrap_or_else(|| {
-            missing.push(name);
+    let mut need = |name: &str| -> usize {
+        find(name).unwrap_or_else(|| {
+            missing.push(name.to_string());
             usize::MAX
         })
     };
-    let t = need("t".into());
-    let q = std::array::from_fn(|i| need(G::COORDINATES[i].to_string()));
-    let qd = std::array::from_fn(|i| need(rate_column(G::COORDINATES[i])));
-    let u = std::array::from_fn(|i| need(G::INPUTS[i].name.to_string()));
+    let t = need("t");
+    let q = std::array::from_fn(|i| need(G::COORDINATES[i]));
+    let v = std::array::from_fn(|i| need(G::VELOCITIES[i]));
+    let u = std::array::from_fn(|i| need(G::INPUTS[i].name));
     if !missing.is_empty() {
-        return Err(format!(
-            "missing column(s) {} (model {} needs t, {} and their rates, {})",
+        problems.push(format!(
+            "missing column(s) {} (model {} needs t, {}, {}, {})",
             missing.join(", "),
             G::NAME,
             G::COORDINATES.join(", "),
+            G::VELOCITIES.join(", "),
             G::INPUTS.iter().map(|i| i.name).collect::<Vec<_>>().join(", ")
         ));
     }
-    Ok(Columns { t, q, qd, u })
+    if problems.is_empty() {
+        Ok(Columns { t, q, v, u })
+    } else {
+        Err(problems)
+    }
 }
 
 /// Replays `input` through `method`; on failure, every problem found (up
 /// to [`MAX_REPORTED`]), each naming its line and column.
-pub fn replay<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    model: Model<G, NQ, NU, NF>,
+pub fn replay<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    model: Model<G, NQ, NV, NU, NF>,
     method: Method,
-    settings: &EstimatorSettings<NQ>,
+    settings: &EstimatorSettings<NV>,
     input: impl Read,
-) -> Result<Vec<Row<NF>>, Vec<String>> {
+) -> Result<Replayed<NF>, Vec<String>> {
     // Not csv's own trimming: it drops the record positions the messages need.
     let mut reader = csv::ReaderBuilder::new().from_reader(input);
-    let header = reader.headers().map_err(|e| vec![format!("cannot read the header: {e}")])?.clone();
-    let cols = columns::<G, NQ, NU, NF>(&header).map_err(|e| vec![e])?;
+    let mut header = reader.headers().map_err(|e| vec![format!("cannot read the header: {e}")])?.clone();
+    // A byte-order mark from a spreadsheet export is not part of the first name.
+    if let Some(first) = header.get(0).and_then(|h| h.strip_prefix('\u{feff}')) {
+        let mut fields: Vec<String> = header.iter().map(str::to_string).collect();
+        fields[0] = first.to_string();
+        header = csv::StringRecord::from(fields);
+    }
+    let cols = columns::<G, NQ, NV, NU, NF>(&header)?;
     let mut estimator = method.build(model, settings).map_err(|e| vec![format!("{}: {e}", method.name())])?;
-    let mut rows = Vec::new();
+    let mut out = Replayed::default();
     let mut problems = Vec::new();
     let mut previous_t: Option<f64> = None;
     let mut record = csv::StringRecord::new();
+    let nan = Row { t: f64::NAN, force: SVector::from_element(f64::NAN), sigma_min: f64::NAN, resolved: None };
     // Lines are counted here, one record per line after the header: csv's
     // own line numbers drift by one per CRLF line ending.
     for line in 2.. {
@@ -96,10 +142,8 @@ pub fn replay<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, c
                     f64::NAN
                 }
                 Some(Err(_)) => {
-                    bad.push(format!(
-                        "line {line}, column {name}: {:?} is not a number",
-                        record.get(index).unwrap_or("")
-                    ));
+                    let text: String = record.get(index).unwrap_or("").chars().take(40).collect();
+                    bad.push(format!("line {line}, column {name}: {text:?} is not a number"));
                     f64::NAN
                 }
                 None => {
@@ -110,7 +154,7 @@ pub fn replay<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, c
         };
         let t = cell(cols.t);
         let q = SVector::<f64, NQ>::from_fn(|i, _| cell(cols.q[i]));
-        let qd = SVector::<f64, NQ>::from_fn(|i, _| cell(cols.qd[i]));
+        let v = SVector::<f64, NV>::from_fn(|i, _| cell(cols.v[i]));
         let u = SVector::<f64, NU>::from_fn(|i, _| cell(cols.u[i]));
         if bad.is_empty() {
             if let Some(prev) = previous_t {
@@ -130,9 +174,28 @@ pub fn replay<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, c
             }
         }
         if bad.is_empty() {
-            match estimator.update(t, &q, &qd, &u) {
-                Ok(Some(e)) => rows.push((t, e.force, e.sigma_min())),
-                Ok(None) => rows.push((t, SVector::from_element(f64::NAN), f64::NAN)),
+            let restarts = estimator.restarts();
+            match estimator.update(t, &q, &v, &u) {
+                Ok(Some(e)) => {
+                    out.rows.push(Row { t, force: e.force, sigma_min: e.sigma_min(), resolved: Some(e.resolved()) })
+                }
+                Ok(None) => {
+                    if estimator.restarts() != restarts {
+                        out.warnings.push(format!(
+                            "line {line}: a gap of {} s in the sample times; differencing restarts here",
+                            t - previous_t.unwrap_or(t)
+                        ));
+                    }
+                    out.rows.push(Row { t, ..nan });
+                }
+                Err(e @ Error::IrregularInterval { .. }) => {
+                    out.warnings.push(format!("line {line}: {e}; the row has no estimate"));
+                    out.rows.push(Row { t, ..nan });
+                }
+                Err(e @ Error::QuaternionNotUnit { .. }) => {
+                    let names = &G::COORDINATES[G::QUATERNION.unwrap_or(0)..][..4];
+                    bad.push(format!("line {line}, columns {}: {e}", names.join(", ")));
+                }
                 Err(e) => bad.push(format!("line {line}: {e}")),
             }
             previous_t = Some(t);
@@ -144,27 +207,29 @@ pub fn replay<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, c
             break;
         }
     }
-    if rows.is_empty() && problems.is_empty() {
+    if out.rows.is_empty() && problems.is_empty() {
         problems.push("the log has no data rows".into());
     }
     if problems.is_empty() {
-        Ok(rows)
+        Ok(out)
     } else {
         Err(problems)
     }
 }
 
-/// Writes the output CSV: t, force components, sigma_min.
+/// Writes the output CSV: t, force components, sigma_min, resolved (1/0, NaN without an estimate).
 pub fn write<const NF: usize>(rows: &[Row<NF>], axes: &[&str; NF], out: impl std::io::Write) -> Result<(), csv::Error> {
     let mut w = csv::Writer::from_writer(out);
     let mut header = vec!["t".to_string()];
     header.extend(axes.iter().map(|a| a.to_string()));
     header.push("sigma_min".into());
+    header.push("resolved".into());
     w.write_record(&header)?;
     let mut buf = ryu::Buffer::new();
-    for (t, f, s) in rows {
-        for v in std::iter::once(t).chain(f.iter()).chain(std::iter::once(s)) {
-            w.write_field(crate::log::format_f64(&mut buf, *v))?;
+    for row in rows {
+        let resolved = row.resolved.map_or(f64::NAN, |r| f64::from(u8::from(r)));
+        for v in std::iter::once(row.t).chain(row.force.iter().copied()).chain([row.sigma_min, resolved]) {
+            w.write_field(crate::log::format_f64(&mut buf, v))?;
         }
         w.write_record(std::iter::empty::<&[u8]>())?;
     }

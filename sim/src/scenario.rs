@@ -6,15 +6,24 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use estimator::nalgebra::SVector;
+use estimator::structure::BaseKind;
 use estimator::{GeneratedModel, InputKind, Model, Parameters};
 use serde::Deserialize;
 
 use crate::contact::Wall;
 use crate::controller::ControllerSettings;
 use crate::methods::EstimatorSettings;
+use crate::params::Overrides;
 
 /// Scenarios shipped with the tool, by name (`am sim wall`).
 pub const BUILTIN: &[(&str, &str)] = &[("wall", include_str!("../../scenarios/wall.toml"))];
+
+/// The longest run a scenario may ask for, in control steps: the log keeps
+/// every sample in memory (about 1 kB each for a spatial model with every
+/// estimator), so 1,000,000 steps (1000 s at 1 kHz) stay near 1 GB.
+pub const MAX_STEPS: f64 = 1_000_000.0;
+/// The largest scenario file read [bytes].
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -39,8 +48,9 @@ pub struct ScenarioFile {
     pub walls: Vec<WallFile>,
     #[serde(default)]
     pub noise: NoiseFile,
+    /// Controller gains and weights; which keys exist depends on the base kind.
     #[serde(default)]
-    pub controller: ControllerSettings,
+    pub controller: Option<toml::Table>,
     #[serde(default)]
     pub estimators: EstimatorsFile,
     #[serde(default)]
@@ -54,6 +64,8 @@ pub struct ScenarioFile {
 #[serde(deny_unknown_fields)]
 pub struct InitialFile {
     pub q: Vec<f64>,
+    /// Generalised speeds; `qd` is accepted for models with v = q'.
+    pub v: Option<Vec<f64>>,
     pub qd: Option<Vec<f64>>,
 }
 
@@ -64,6 +76,8 @@ pub struct ReferenceFile {
     pub position: Option<Vec<f64>>,
     /// Or timed waypoints: each holds from its time until the next.
     pub waypoints: Option<Vec<WaypointFile>>,
+    /// Heading reference of a spatial base [rad] (about world z).
+    pub yaw: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -89,6 +103,9 @@ pub struct WallFile {
     pub offset: f64,
     pub stiffness: f64,
     pub damping: f64,
+    /// Coulomb friction coefficient (MODEL.md's regularised law); 0 by default.
+    #[serde(default)]
+    pub friction: f64,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -96,13 +113,13 @@ pub struct WallFile {
 pub struct EstimatorsFile {
     /// Bandwidth of the momentum observer and the filtered dynamic estimate [Hz].
     pub bandwidth: Option<f64>,
-    /// Row weights of the weighted estimate, one per coordinate.
+    /// Row weights of the weighted estimate, one per speed.
     pub weights: Option<Vec<f64>>,
 }
 
 /// Differences between the simulated truth and the model that the
 /// controller and the estimators use, relative (0.1 = 10 % more).
-#[derive(Debug, Default, Deserialize, Clone, Copy)]
+#[derive(Debug, Default, Deserialize, Clone, Copy, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ModelErrorFile {
     /// Thrust the rotors produce per unit commanded.
@@ -119,15 +136,25 @@ pub struct ModelErrorFile {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NoiseFile {
-    /// Standard deviation per coordinate of the measured q [m, rad].
+    /// Standard deviation per degree of freedom of the measured
+    /// configuration [m, rad]: one per speed (an attitude error is a
+    /// rotation vector in the body frame).
     pub q: Option<Vec<f64>>,
-    /// Standard deviation per coordinate of the measured qd [m/s, rad/s].
+    /// Standard deviation per speed of the measured v [m/s, rad/s]; `qd` is
+    /// accepted for models with v = q'.
+    pub v: Option<Vec<f64>>,
     pub qd: Option<Vec<f64>>,
 }
 
 /// A checked scenario for model `G`.
 #[derive(Clone, Debug)]
-pub struct Scenario<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> {
+pub struct Scenario<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+> {
     pub name: String,
     pub description: String,
     pub duration: f64,
@@ -135,24 +162,29 @@ pub struct Scenario<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: us
     pub rotor_lag: f64,
     pub seed: u64,
     pub q0: SVector<f64, NQ>,
-    pub qd0: SVector<f64, NQ>,
+    pub v0: SVector<f64, NV>,
     /// (start time, base position reference), sorted by time; the first starts at 0.
     pub reference: Vec<(f64, SVector<f64, NF>)>,
+    /// Heading reference [rad] (spatial bases).
+    pub yaw: f64,
     /// Tension of every input that is a tendon, by input index (0 for thrusts).
     pub tensions: SVector<f64, NU>,
     pub walls: Vec<Wall<NF>>,
-    pub noise_q: SVector<f64, NQ>,
-    pub noise_qd: SVector<f64, NQ>,
+    /// Standard deviation of the configuration noise per degree of freedom (dim NV).
+    pub noise_q: SVector<f64, NV>,
+    pub noise_v: SVector<f64, NV>,
     pub controller: ControllerSettings,
-    pub estimators: EstimatorSettings<NQ>,
+    pub estimators: EstimatorSettings<NV>,
     /// The model the controller and the estimators use.
-    pub model: Model<G, NQ, NU, NF>,
+    pub model: Model<G, NQ, NV, NU, NF>,
     /// The simulated truth: `model` with the scenario's model errors.
-    pub truth: Model<G, NQ, NU, NF>,
+    pub truth: Model<G, NQ, NV, NU, NF>,
     pub model_error: ModelErrorFile,
 }
 
-impl<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize> Scenario<G, NQ, NU, NF> {
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    Scenario<G, NQ, NV, NU, NF>
+{
     /// Number of control steps.
     pub fn steps(&self) -> usize {
         (self.duration * self.control_rate).round() as usize
@@ -186,13 +218,20 @@ impl Source {
                 names.join(", ")
             ));
         }
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{spec}: cannot read: {e}"))?;
+        let size = std::fs::metadata(path).map_err(|e| format!("{spec}: cannot read: {e}"))?.len();
+        if size > MAX_FILE_BYTES {
+            return Err(format!("{spec}: {size} bytes; a scenario file is at most {MAX_FILE_BYTES} bytes"));
+        }
+        let bytes = std::fs::read(path).map_err(|e| format!("{spec}: cannot read: {e}"))?;
+        let text = String::from_utf8(bytes).map_err(|e| format!("{spec}: not UTF-8 text: {e}"))?;
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scenario".into());
         Ok(Source { name, origin: spec.to_string(), text })
     }
 
     pub fn parse(&self) -> Result<ScenarioFile, String> {
-        toml::from_str(&self.text).map_err(|e| format!("{}: {}", self.origin, e.to_string().trim_end()))
+        // A byte-order mark is not TOML; editors on some systems add one.
+        let text = self.text.strip_prefix('\u{feff}').unwrap_or(&self.text);
+        toml::from_str(text).map_err(|e| format!("{}: {}", self.origin, e.to_string().trim_end()))
     }
 }
 
@@ -238,18 +277,56 @@ impl Checker<'_> {
         }
         Ok(SVector::from_column_slice(v))
     }
+
+    fn nonnegative_vector<const N: usize>(&self, key: &str, v: &[f64], what: &str) -> Result<SVector<f64, N>, String> {
+        let s = self.vector::<N>(key, v, what)?;
+        for (i, x) in s.iter().enumerate() {
+            self.nonnegative(&format!("{key}[{i}]"), *x)?;
+        }
+        Ok(s)
+    }
+
+    /// `v`, or its alias `qd` for models whose speeds are coordinate rates.
+    fn speeds<'f>(
+        &self,
+        section: &str,
+        v: &'f Option<Vec<f64>>,
+        qd: &'f Option<Vec<f64>>,
+        rates_allowed: bool,
+    ) -> Result<Option<(String, &'f Vec<f64>)>, String> {
+        match (v, qd) {
+            (Some(_), Some(_)) => Err(self.err(section, "give `v` or its alias `qd`, not both")),
+            (Some(v), None) => Ok(Some((format!("{section}.v"), v))),
+            (None, Some(qd)) if rates_allowed => Ok(Some((format!("{section}.qd"), qd))),
+            (None, Some(_)) => Err(self.err(
+                &format!("{section}.qd"),
+                "this model's speeds are not coordinate rates (its attitude is a quaternion): give `v`",
+            )),
+            (None, None) => Ok(None),
+        }
+    }
 }
 
-/// Checks a parsed scenario against model `G`.
-pub fn check<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+/// Checks a parsed scenario against model `G`; `overrides` are parameter
+/// values from the command line, applied after the file's `[params]`.
+pub fn check<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     source: &Source,
     file: ScenarioFile,
-) -> Result<Scenario<G, NQ, NU, NF>, String> {
+    overrides: &Overrides,
+) -> Result<Scenario<G, NQ, NV, NU, NF>, String> {
     let c = Checker { origin: &source.origin };
     let coords = G::COORDINATES.join(", ");
+    let speeds = G::VELOCITIES.join(", ");
+    let rates_are_speeds = G::QUATERNION.is_none();
     let duration = c.positive("duration", file.duration)?;
     let control_rate = c.positive("control_rate", file.control_rate)?;
     let steps = duration * control_rate;
+    if steps > MAX_STEPS {
+        return Err(c.err(
+            "duration",
+            format!("{duration} s at {control_rate} Hz is {steps} control steps; at most {MAX_STEPS} are simulated"),
+        ));
+    }
     if (steps - steps.round()).abs() > 1e-9 * steps.max(1.0) {
         return Err(
             c.err("duration", format!("{duration} s is not a whole number of control steps at {control_rate} Hz"))
@@ -257,8 +334,9 @@ pub fn check<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, co
     }
     let rotor_lag = c.nonnegative("rotor_lag", file.rotor_lag)?;
     let q0 = c.vector::<NQ>("initial.q", &file.initial.q, &coords)?;
-    let qd0 = match &file.initial.qd {
-        Some(v) => c.vector::<NQ>("initial.qd", v, &coords)?,
+    let q0 = estimator::manifold::normalize::<G, NQ, NV, NU, NF>(&q0).map_err(|e| c.err("initial.q", e))?;
+    let v0 = match c.speeds("initial", &file.initial.v, &file.initial.qd, rates_are_speeds)? {
+        Some((key, v)) => c.vector::<NV>(&key, v, &speeds)?,
         None => SVector::zeros(),
     };
 
@@ -284,6 +362,13 @@ pub fn check<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, co
             out
         }
         _ => return Err(c.err("reference", "give exactly one of `position` or a non-empty `waypoints`")),
+    };
+    let yaw = match file.reference.yaw {
+        Some(_) if G::STRUCTURE.base == BaseKind::Planar => {
+            return Err(c.err("reference.yaw", "a planar base has no heading"));
+        }
+        Some(y) => c.finite("reference.yaw", y)?,
+        None => 0.0,
     };
 
     let tendon_inputs: Vec<usize> = (0..NU).filter(|&i| G::INPUTS[i].kind == InputKind::Tension).collect();
@@ -317,28 +402,28 @@ pub fn check<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, co
             offset: c.finite(&format!("{key}.offset"), w.offset)?,
             stiffness: c.nonnegative(&format!("{key}.stiffness"), w.stiffness)?,
             damping: c.nonnegative(&format!("{key}.damping"), w.damping)?,
+            friction: c.nonnegative(&format!("{key}.friction"), w.friction)?,
         });
     }
 
-    let noise = |key: &str, v: &Option<Vec<f64>>| -> Result<SVector<f64, NQ>, String> {
-        let Some(v) = v else { return Ok(SVector::zeros()) };
-        let s = c.vector::<NQ>(key, v, &coords)?;
-        for (i, x) in s.iter().enumerate() {
-            c.nonnegative(&format!("{key}[{i}]"), *x)?;
-        }
-        Ok(s)
+    let noise_q = match &file.noise.q {
+        Some(v) => c.nonnegative_vector::<NV>("noise.q", v, &format!("one per degree of freedom: {speeds}"))?,
+        None => SVector::zeros(),
     };
-    let noise_q = noise("noise.q", &file.noise.q)?;
-    let noise_qd = noise("noise.qd", &file.noise.qd)?;
-    file.controller.check().map_err(|(key, problem)| c.err(&format!("controller.{key}"), problem))?;
+    let noise_v = match c.speeds("noise", &file.noise.v, &file.noise.qd, rates_are_speeds)? {
+        Some((key, v)) => c.nonnegative_vector::<NV>(&key, v, &speeds)?,
+        None => SVector::zeros(),
+    };
+    let controller = ControllerSettings::from_table::<G, NQ, NV, NU, NF>(file.controller.as_ref())
+        .map_err(|(key, problem)| c.err(&format!("controller.{key}"), problem))?;
 
     let mut params = G::Params::default();
     for (name, &value) in &file.params {
-        params.set(name, value).map_err(|_| {
-            let known: Vec<&str> = G::Params::specs().iter().map(|s| s.name).collect();
-            c.err(&format!("params.{name}"), format!("unknown parameter of {} (known: {})", G::NAME, known.join(", ")))
-        })?;
+        params
+            .set(name, value)
+            .map_err(|_| c.err(&format!("params.{name}"), crate::params::unknown::<G, NQ, NV, NU, NF>(name)))?;
     }
+    overrides.apply::<G, NQ, NV, NU, NF>(&mut params)?;
     let model = Model::new(params).map_err(|e| c.err("params", e))?;
 
     let bandwidth = match file.estimators.bandwidth {
@@ -346,13 +431,7 @@ pub fn check<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, co
         None => crate::methods::DEFAULT_BANDWIDTH,
     };
     let weights = match &file.estimators.weights {
-        Some(w) => {
-            let w = c.vector::<NQ>("estimators.weights", w, &coords)?;
-            for (i, x) in w.iter().enumerate() {
-                c.nonnegative(&format!("estimators.weights[{i}]"), *x)?;
-            }
-            Some(w)
-        }
+        Some(w) => Some(c.nonnegative_vector::<NV>("estimators.weights", w, &speeds)?),
         None => None,
     };
     let error = file.model_error;
@@ -373,39 +452,50 @@ pub fn check<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, co
         rotor_lag,
         seed: file.seed,
         q0,
-        qd0,
+        v0,
         reference,
+        yaw,
         tensions,
         walls,
         noise_q,
-        noise_qd,
-        controller: file.controller,
-        estimators: EstimatorSettings { bandwidth, weights },
+        noise_v,
+        controller,
+        estimators: EstimatorSettings { bandwidth, weights, ..Default::default() },
         model,
         truth,
         model_error: error,
     })
 }
 
-/// The model with masses (and the matching inertias) scaled by the
-/// scenario's relative errors; the thrust error acts in the plant's input.
-pub fn perturbed<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    model: &Model<G, NQ, NU, NF>,
+/// The model with the thrust scale of every rotor and the masses (with the
+/// matching inertias: a heavier body of the same shape) scaled by the
+/// scenario's relative errors.
+pub fn perturbed<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
     error: &ModelErrorFile,
-) -> Result<Model<G, NQ, NU, NF>, estimator::Error> {
+) -> Result<Model<G, NQ, NV, NU, NF>, estimator::Error> {
+    let s = G::STRUCTURE;
     let mut params = *model.params();
-    for (i, spec) in G::Params::specs().iter().enumerate() {
-        let is_link =
-            spec.name.starts_with("link") && (spec.name.ends_with("_mass") || spec.name.ends_with("_inertia"));
-        let is_base = spec.name == "base_mass" || spec.name == "base_inertia";
-        let factor = if is_link {
-            1.0 + error.link_mass
-        } else if is_base {
-            1.0 + error.base_mass
-        } else {
-            1.0
-        };
-        params.as_mut_slice()[i] *= factor;
+    let p = params.as_mut_slice();
+    let inertia_entries = |i: &estimator::structure::InertiaParams| {
+        [i.xx, i.yy, Some(i.zz), i.xy, i.xz, i.yz].into_iter().flatten().collect::<Vec<usize>>()
+    };
+    for rotor in s.rotors {
+        p[rotor.thrust_scale] *= 1.0 + error.thrust;
     }
-    Model::new(params)
+    for link in s.links {
+        for i in std::iter::once(link.mass).chain(inertia_entries(&link.inertia)) {
+            p[i] *= 1.0 + error.link_mass;
+        }
+    }
+    for i in std::iter::once(s.base_mass).chain(inertia_entries(&s.base_inertia)) {
+        p[i] *= 1.0 + error.base_mass;
+    }
+    model.with_params(params)
 }

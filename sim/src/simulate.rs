@@ -7,29 +7,31 @@
 use std::time::{Duration, Instant};
 
 use estimator::nalgebra::SVector;
-use estimator::{Estimate, GeneratedModel, InputKind};
+use estimator::{Estimate, GeneratedModel, InputKind, Parameters};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::controller::{ControllerError, PlanarCascade};
+use crate::controller::{Controller, ControllerError};
 use crate::integrate::{IntegrationError, Integrator, Settings, Stats};
 use crate::methods::EstimatorSpec;
-use crate::plant::{state, InputHold, Plant};
+use crate::plant::{InputHold, Plant, PlantState};
 use crate::scenario::Scenario;
 
 /// Everything known at one control instant t_k.
 #[derive(Clone, Copy, Debug)]
-pub struct Sample<const NQ: usize, const NU: usize, const NF: usize> {
+pub struct Sample<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
     pub t: f64,
     /// The simulated truth.
     pub q: SVector<f64, NQ>,
-    pub qd: SVector<f64, NQ>,
-    /// What the sensors report: truth plus the scenario's noise.
+    pub v: SVector<f64, NV>,
+    /// What the sensors report: truth plus the scenario's noise (the
+    /// configuration's on the manifold: q (+) noise).
     pub q_measured: SVector<f64, NQ>,
-    pub qd_measured: SVector<f64, NQ>,
+    pub v_measured: SVector<f64, NV>,
     /// Input commanded at t_k and held until t_{k+1}.
     pub u_commanded: SVector<f64, NU>,
-    /// Input the rotors actually produce at t_k (differs under rotor lag).
+    /// Input the rotors actually produce at t_k (differs under rotor lag and
+    /// a thrust model error).
     pub u_actual: SVector<f64, NU>,
     /// True contact force on the end effector at t_k [N].
     pub force: SVector<f64, NF>,
@@ -40,9 +42,9 @@ pub struct Sample<const NQ: usize, const NU: usize, const NF: usize> {
 }
 
 /// A finished run.
-pub struct Run<const NQ: usize, const NU: usize, const NF: usize> {
-    pub samples: Vec<Sample<NQ, NU, NF>>,
-    pub estimators: Vec<EstimatorSpec<NQ>>,
+pub struct Run<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
+    pub samples: Vec<Sample<NQ, NV, NU, NF>>,
+    pub estimators: Vec<EstimatorSpec<NV>>,
     /// estimates[m][k]: estimator m at sample k (None while it warms up).
     pub estimates: Vec<Vec<Option<Estimate<NF>>>>,
     /// Contact mode switches located by the integrator: (time, wall, now in contact).
@@ -52,7 +54,7 @@ pub struct Run<const NQ: usize, const NU: usize, const NF: usize> {
     pub elapsed: Duration,
 }
 
-impl<const NQ: usize, const NU: usize, const NF: usize> Run<NQ, NU, NF> {
+impl<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> Run<NQ, NV, NU, NF> {
     /// Time of the first contact onset, located by the integrator.
     pub fn first_contact(&self) -> Option<f64> {
         self.switches.iter().find(|(_, _, onset)| *onset).map(|(t, _, _)| *t)
@@ -81,32 +83,51 @@ impl std::fmt::Display for SimError {
 impl std::error::Error for SimError {}
 
 /// Runs every method with the scenario's estimator settings.
-pub fn simulate_all<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    scenario: &Scenario<G, NQ, NU, NF>,
-) -> Result<Run<NQ, NU, NF>, SimError> {
+pub fn simulate_all<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    scenario: &Scenario<G, NQ, NV, NU, NF>,
+) -> Result<Run<NQ, NV, NU, NF>, SimError> {
     simulate(scenario, &EstimatorSpec::all(scenario.estimators))
 }
 
 /// Runs `scenario` with the given estimators.
-pub fn simulate<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    scenario: &Scenario<G, NQ, NU, NF>,
-    estimators: &[EstimatorSpec<NQ>],
-) -> Result<Run<NQ, NU, NF>, SimError> {
-    simulate_with(scenario, estimators, Settings::SIMULATION)
+pub fn simulate<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    scenario: &Scenario<G, NQ, NV, NU, NF>,
+    estimators: &[EstimatorSpec<NV>],
+) -> Result<Run<NQ, NV, NU, NF>, SimError> {
+    simulate_with(scenario, estimators, Settings::SIMULATION, |_| {})
 }
 
-/// Runs `scenario` with the given estimators and integrator settings.
-pub fn simulate_with<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    scenario: &Scenario<G, NQ, NU, NF>,
-    estimators: &[EstimatorSpec<NQ>],
+/// Runs `scenario` with the given estimators and integrator settings;
+/// `progress` is called with the simulated time after every control step.
+pub fn simulate_with<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    scenario: &Scenario<G, NQ, NV, NU, NF>,
+    estimators: &[EstimatorSpec<NV>],
     integration: Settings,
-) -> Result<Run<NQ, NU, NF>, SimError> {
+    mut progress: impl FnMut(f64),
+) -> Result<Run<NQ, NV, NU, NF>, SimError> {
     let started = Instant::now();
     // The controller and the estimators know the nominal model; the plant is the truth.
     let model = scenario.model;
-    let mut controller =
-        PlanarCascade::new(model, scenario.controller.clone(), scenario.tensions, scenario.control_rate)
-            .map_err(SimError::Controller)?;
+    let mut controller = Controller::new(model, &scenario.controller, scenario.tensions, scenario.control_rate)
+        .map_err(SimError::Controller)?;
     let mut plant = Plant::new(&scenario.truth, &scenario.walls);
     let mut integrator = Integrator::new(integration);
     let specs = estimators;
@@ -115,34 +136,40 @@ pub fn simulate_with<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: u
         .map(|s| s.build(model).map_err(|error| SimError::Estimator { method: s.method.name(), t: 0.0, error }))
         .collect::<Result<Vec<_>, _>>()?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(scenario.seed);
-    let mut noise = |sigma: &SVector<f64, NQ>| {
-        SVector::<f64, NQ>::from_fn(|i, _| {
+    let mut noise = |sigma: &SVector<f64, NV>| {
+        SVector::<f64, NV>::from_fn(|i, _| {
             let z: f64 = StandardNormal.sample(&mut rng);
             sigma[i] * z
         })
     };
     let lagged: [bool; NU] = std::array::from_fn(|i| G::INPUTS[i].kind == InputKind::Thrust);
-    let gain = SVector::<f64, NU>::from_fn(|i, _| if lagged[i] { 1.0 + scenario.model_error.thrust } else { 1.0 });
+    // What each rotor really produces per unit commanded (a thrust model error).
+    let truth = scenario.truth.params().as_slice();
+    let mut gain = SVector::<f64, NU>::repeat(1.0);
+    for rotor in G::STRUCTURE.rotors {
+        gain[rotor.input] = truth[rotor.thrust_scale];
+    }
 
     let steps = scenario.steps();
     let dt = 1.0 / scenario.control_rate;
     let mut samples = Vec::with_capacity(steps + 1);
     let mut estimates = vec![Vec::with_capacity(steps + 1); specs.len()];
-    let mut y = state(&scenario.q0, &scenario.qd0);
+    let mut y = PlantState::new(scenario.q0, scenario.v0);
     plant.set_mode_from_state(&y).map_err(SimError::Model)?;
-    let mut u_actual = None;
+    let mut u_lagged = None;
     for k in 0..=steps {
         let t = k as f64 * dt;
-        let (q, qd) = (y.column(0).into_owned(), y.column(1).into_owned());
-        let u_commanded = controller.update(&q, &qd, &scenario.reference_at(t)).map_err(SimError::Controller)?;
+        let (q, v) = (y.q, y.v);
+        let u_commanded =
+            controller.update(&q, &v, &scenario.reference_at(t), scenario.yaw).map_err(SimError::Controller)?;
         // The rotors start at the first command (spun up before t = 0).
-        let start = u_actual.unwrap_or(u_commanded.component_mul(&gain));
-        plant.input = InputHold { t0: t, commanded: u_commanded, start, lag: scenario.rotor_lag, lagged, gain };
+        let start = u_lagged.unwrap_or(u_commanded);
+        plant.input = InputHold { t0: t, commanded: u_commanded, start, lag: scenario.rotor_lag, lagged };
         let ee = plant.ee_state(&y).map_err(SimError::Model)?;
-        let q_measured = q + noise(&scenario.noise_q);
-        let qd_measured = qd + noise(&scenario.noise_qd);
+        let q_measured = estimator::manifold::integrate::<G, NQ, NV, NU, NF>(&q, &noise(&scenario.noise_q), 1.0);
+        let v_measured = v + noise(&scenario.noise_v);
         for ((est, spec), column) in estimators.iter_mut().zip(specs).zip(&mut estimates) {
-            let e = est.update(t, &q_measured, &qd_measured, &u_commanded).map_err(|error| SimError::Estimator {
+            let e = est.update(t, &q_measured, &v_measured, &u_commanded).map_err(|error| SimError::Estimator {
                 method: spec.method.name(),
                 t,
                 error,
@@ -153,11 +180,11 @@ pub fn simulate_with<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: u
         samples.push(Sample {
             t,
             q,
-            qd,
+            v,
             q_measured,
-            qd_measured,
+            v_measured,
             u_commanded,
-            u_actual: start,
+            u_actual: start.component_mul(&gain),
             force: ee.force,
             ee_position: ee.position,
             ee_velocity: ee.velocity,
@@ -168,7 +195,8 @@ pub fn simulate_with<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: u
         }
         let t_next = (k + 1) as f64 * dt;
         y = integrator.advance(&mut plant, t, t_next, &y).map_err(|error| SimError::Integration { t, error })?;
-        u_actual = Some(plant.input.at(t_next));
+        u_lagged = Some(plant.input.at(t_next));
+        progress(t_next);
     }
     Ok(Run {
         samples,

@@ -49,14 +49,19 @@ pub const MODEL_ERRORS: [(&str, f64, f64, f64); 6] = [
 ///   over a 500 Hz band gives 2 mrad/s; 5 leaves room for vibration);
 /// * joint rates: 50 mrad/s, encoder angles differentiated and low-passed
 ///   (raw backward differences at 1 kHz would give 0.6 rad/s).
-pub fn realistic_noise<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-) -> (SVector<f64, NQ>, SVector<f64, NQ>) {
-    let q = SVector::from_fn(|i, _| match kind::<G, NQ, NU, NF>(i) {
+pub fn realistic_noise<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>() -> (SVector<f64, NV>, SVector<f64, NV>) {
+    let q = SVector::from_fn(|i, _| match kind::<G, NQ, NV, NU, NF>(i) {
         Kind::BasePosition => 0.5e-3,
         Kind::BaseAngle => 2e-3,
         Kind::Joint => 0.44e-3,
     });
-    let qd = SVector::from_fn(|i, _| match kind::<G, NQ, NU, NF>(i) {
+    let qd = SVector::from_fn(|i, _| match kind::<G, NQ, NV, NU, NF>(i) {
         Kind::BasePosition => 10e-3,
         Kind::BaseAngle => 5e-3,
         Kind::Joint => 50e-3,
@@ -70,10 +75,17 @@ enum Kind {
     Joint,
 }
 
-fn kind<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(i: usize) -> Kind {
-    if i >= G::BASE_COORDINATES {
+/// What degree of freedom `i` (an index into v) is.
+fn kind<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    i: usize,
+) -> Kind {
+    let translations = match G::STRUCTURE.base {
+        estimator::structure::BaseKind::Planar => 2,
+        estimator::structure::BaseKind::Spatial => 3,
+    };
+    if i >= G::BASE_VELOCITIES {
         Kind::Joint
-    } else if G::COORDINATES[i].len() == 1 {
+    } else if i < translations {
         Kind::BasePosition
     } else {
         Kind::BaseAngle
@@ -160,27 +172,36 @@ pub const FREE_FLIGHT_SETTLED: f64 = 1.0;
 
 /// The estimators of every case: the methods without a bandwidth once, the
 /// two with one at every bandwidth.
-pub fn specs<const NQ: usize>(weights: Option<SVector<f64, NQ>>) -> Vec<EstimatorSpec<NQ>> {
+pub fn specs<const NV: usize>(weights: Option<SVector<f64, NV>>) -> Vec<EstimatorSpec<NV>> {
     let mut out = Vec::new();
     for method in Method::ALL {
         let bandwidths: &[f64] =
             if method.has_bandwidth() { &BANDWIDTHS } else { &[crate::methods::DEFAULT_BANDWIDTH] };
         for &bandwidth in bandwidths {
-            out.push(EstimatorSpec { method, settings: EstimatorSettings { bandwidth, weights } });
+            out.push(EstimatorSpec {
+                method,
+                settings: EstimatorSettings { bandwidth, weights, ..Default::default() },
+            });
         }
     }
     out
 }
 
 /// Simulates one case from the base scenario.
-pub fn run_case<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    base: &Scenario<G, NQ, NU, NF>,
+pub fn run_case<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    base: &Scenario<G, NQ, NV, NU, NF>,
     case: &Case,
 ) -> Result<Vec<Record>, SimError> {
     let mut sc = base.clone();
-    let (q, qd) = realistic_noise::<G, NQ, NU, NF>();
+    let (q, v) = realistic_noise::<G, NQ, NV, NU, NF>();
     sc.noise_q = q * case.noise_level;
-    sc.noise_qd = qd * case.noise_level;
+    sc.noise_v = v * case.noise_level;
     sc.rotor_lag = case.rotor_lag;
     sc.seed = case.seed;
     sc.model_error =
@@ -218,8 +239,8 @@ pub fn run_case<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize,
 }
 
 /// Runs every case in parallel; `progress` is called once per finished case.
-pub fn run<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-    base: &Scenario<G, NQ, NU, NF>,
+pub fn run<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    base: &Scenario<G, NQ, NV, NU, NF>,
     cases: &[Case],
     progress: impl Fn() + Sync,
 ) -> Result<Vec<Record>, SimError> {

@@ -66,7 +66,10 @@ pub struct Summary {
     pub real_time_factor: f64,
 }
 
-pub fn summarize<const NQ: usize, const NU: usize, const NF: usize>(scenario: &str, run: &Run<NQ, NU, NF>) -> Summary {
+pub fn summarize<const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    scenario: &str,
+    run: &Run<NQ, NV, NU, NF>,
+) -> Summary {
     let end = run.samples.last().map_or(0.0, |s| s.t);
     let contact = run.first_contact();
     let t_c = contact.unwrap_or(f64::INFINITY);

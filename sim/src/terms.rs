@@ -1,11 +1,13 @@
-//! `am terms`: every Euler-Lagrange term at states read as JSON lines, so a
-//! user can compare this model with another tool.
+//! `am terms`: every term of the equations of motion at states read as JSON
+//! lines, so a user can compare this model with another tool.
 //!
-//! Input, one object per line: `{"q": [...], "qd": [...]}`, optionally
-//! `"params": {"name": value, ...}` overriding defaults by name. Output, one
-//! line per input line: the terms (matrices as row-major nested lists), or
-//! `{"line": n, "error": "..."}` for a line that cannot be answered; the
-//! other lines are still answered.
+//! Input, one object per line: `{"q": [...], "v": [...]}` (`"qd"` is
+//! accepted instead of `"v"` for models whose speeds are the coordinate
+//! rates), optionally `"params": {"name": value, ...}` overriding defaults
+//! by name. Output, one line per input line: the terms (matrices as
+//! row-major nested lists; `coriolis` = C(q, v) v), or `{"line": n,
+//! "error": "..."}` for a line that cannot be answered; the other lines are
+//! still answered.
 
 use std::io::{self, BufRead, Write};
 
@@ -34,19 +36,30 @@ fn vector<const N: usize>(obj: &Map<String, Value>, key: &str, names: &[&str; N]
     Ok(v)
 }
 
-fn answer<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+fn answer<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     line: &str,
-    ws: &mut Workspace<G, NQ, NU, NF>,
+    ws: &mut Workspace<G, NQ, NV, NU, NF>,
 ) -> Result<Value, String> {
     let value: Value = serde_json::from_str(line).map_err(|e| format!("invalid JSON: {e}"))?;
-    let obj = value.as_object().ok_or("expected a JSON object {\"q\": [...], \"qd\": [...]}")?;
+    let obj = value.as_object().ok_or("expected a JSON object {\"q\": [...], \"v\": [...]}")?;
     for key in obj.keys() {
-        if !["q", "qd", "params"].contains(&key.as_str()) {
-            return Err(format!("unknown key \"{key}\" (known: q, qd, params)"));
+        if !["q", "v", "qd", "params"].contains(&key.as_str()) {
+            return Err(format!("unknown key \"{key}\" (known: q, v, qd, params)"));
         }
     }
     let q = vector(obj, "q", &G::COORDINATES)?;
-    let qd = vector(obj, "qd", &G::COORDINATES)?;
+    let v = match (obj.contains_key("v"), obj.contains_key("qd")) {
+        (true, true) => return Err("give \"v\" or its alias \"qd\", not both".into()),
+        (false, true) if G::QUATERNION.is_some() => {
+            return Err(format!(
+                "{}'s speeds are not coordinate rates (its attitude is a quaternion): give \"v\" ({})",
+                G::NAME,
+                G::VELOCITIES.join(", ")
+            ))
+        }
+        (false, true) => vector(obj, "qd", &G::VELOCITIES)?,
+        _ => vector(obj, "v", &G::VELOCITIES)?,
+    };
     let mut params = G::Params::default();
     if let Some(overrides) = obj.get("params") {
         let overrides = overrides.as_object().ok_or("\"params\" must be an object {\"name\": value}")?;
@@ -58,19 +71,19 @@ fn answer<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const
             })?;
         }
     }
-    let model = Model::<G, NQ, NU, NF>::new(params).map_err(|e| e.to_string())?;
+    let model = Model::<G, NQ, NV, NU, NF>::new(params).map_err(|e| e.to_string())?;
     let err = |e: estimator::Error| e.to_string();
     Ok(json!({
         "M": rows(&estimator::compute_mass_matrix(&model, ws, &q).map_err(err)?),
-        "C": rows(&estimator::compute_coriolis_matrix(&model, ws, &q, &qd).map_err(err)?),
-        "coriolis": list(&estimator::compute_coriolis(&model, ws, &q, &qd).map_err(err)?),
+        "C": rows(&estimator::compute_coriolis_matrix(&model, ws, &q, &v).map_err(err)?),
+        "coriolis": list(&estimator::compute_coriolis(&model, ws, &q, &v).map_err(err)?),
         "G": list(&estimator::compute_generalized_gravity(&model, ws, &q).map_err(err)?),
         "K": list(&estimator::compute_spring_forces(&model, ws, &q).map_err(err)?),
         "D": rows(&estimator::compute_damping_matrix(&model, ws).map_err(err)?),
         "A": rows(&estimator::compute_input_matrix(&model, ws, &q).map_err(err)?),
         "J_EE": rows(&estimator::compute_ee_jacobian(&model, ws, &q).map_err(err)?),
         "x_EE": list(&estimator::compute_ee_position(&model, ws, &q).map_err(err)?),
-        "T": estimator::compute_kinetic_energy(&model, ws, &q, &qd).map_err(err)?,
+        "T": estimator::compute_kinetic_energy(&model, ws, &q, &v).map_err(err)?,
         "V_gravity": estimator::compute_gravity_potential(&model, ws, &q).map_err(err)?,
         "V_spring": estimator::compute_spring_potential(&model, ws, &q).map_err(err)?,
     }))
@@ -78,12 +91,12 @@ fn answer<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const
 
 /// Answers every line of `input`; returns how many lines failed. Blank
 /// lines are skipped (and not answered).
-pub fn run<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+pub fn run<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     input: impl BufRead,
     mut output: impl Write,
     mut errors: impl Write,
 ) -> io::Result<usize> {
-    let mut ws = Workspace::<G, NQ, NU, NF>::new();
+    let mut ws = Workspace::<G, NQ, NV, NU, NF>::new();
     let mut failed = 0;
     for (index, line) in input.lines().enumerate() {
         let line = line?;

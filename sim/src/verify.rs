@@ -2,18 +2,25 @@
 //! computation, on seeded random states.
 //!
 //! Independent means: the reference is formed from lower-level quantities
-//! by finite differences or by a formula evaluated here, never from the
-//! generated term itself. Energies come from the emitted body poses,
-//! matrices from finite differences of energies and positions, the Coriolis
-//! vector from the Euler-Lagrange equation formed numerically from T, the
-//! input matrix from the virtual work of the emitted actuator geometry, and
-//! the estimates from the paper's formula evaluated with nalgebra's SVD.
+//! by finite differences, by a formula evaluated here, or by the
+//! Newton-Euler oracle (`oracle.rs`, written from the physics and the
+//! model's structure), never from the generated term itself. Finite
+//! differences move on the configuration manifold (q (+) h v, the
+//! exponential map that keeps a quaternion unit), so every check holds for
+//! spatial models as for planar ones. Energies come from the emitted body
+//! poses, matrices from finite differences of energies and positions, the
+//! Coriolis vector from Lagrange's equations in chart coordinates formed
+//! numerically from T, the input matrix from the virtual work of the
+//! emitted actuator geometry, the estimates from the paper's formula with
+//! nalgebra's SVD, and the whole equation from the oracle.
 
-use estimator::nalgebra::{DMatrix, DVector, SMatrix, SVector};
+use estimator::nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3, Vector4};
+use estimator::structure::Structure;
 use estimator::{Error, GeneratedModel, InputKind, Model, Parameters, Workspace};
 use rand::{RngExt, SeedableRng};
 
-use crate::fd;
+use crate::fd::{self, manifold};
+use crate::oracle;
 use crate::primitives::{actuators, bodies, body_angular_velocity};
 
 /// Outcome of one check over all samples.
@@ -86,84 +93,149 @@ impl Accumulator {
     }
 }
 
-/// A random state: positions in a few metres, angles within +-1 rad, rates
-/// within +-2, thrusts within their limits, tensions within 0..5 N.
-pub struct RandomState<const NQ: usize, const NU: usize> {
+/// A random state: positions in a few metres, a uniformly random attitude
+/// for a spatial base, angles within +-1 rad, speeds within +-2,
+/// accelerations within +-5, thrusts within their limits, tensions within
+/// 0..5 N.
+pub struct RandomState<const NQ: usize, const NV: usize, const NU: usize> {
     pub q: SVector<f64, NQ>,
-    pub qd: SVector<f64, NQ>,
-    pub qdd: SVector<f64, NQ>,
+    pub v: SVector<f64, NV>,
+    pub vd: SVector<f64, NV>,
     pub u: SVector<f64, NU>,
 }
 
-pub fn random_state<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+pub fn random_state<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
     rng: &mut impl rand::Rng,
-) -> RandomState<NQ, NU> {
+) -> RandomState<NQ, NV, NU> {
     let mut uniform = |lo: f64, hi: f64| lo + (hi - lo) * rng.random::<f64>();
-    let q = SVector::from_fn(|i, _| if G::COORDINATES[i].len() == 1 { uniform(-3.0, 3.0) } else { uniform(-1.0, 1.0) });
-    let qd = SVector::from_fn(|_, _| uniform(-2.0, 2.0));
-    let qdd = SVector::from_fn(|_, _| uniform(-5.0, 5.0));
+    let mut q: SVector<f64, NQ> =
+        SVector::from_fn(|i, _| if G::COORDINATES[i].len() == 1 { uniform(-3.0, 3.0) } else { uniform(-1.0, 1.0) });
+    if let Some(i) = G::QUATERNION {
+        // A normalised Gaussian 4-vector is uniform on the rotations.
+        let mut gauss = || {
+            let (a, b) = (uniform(1e-12, 1.0), uniform(0.0, 1.0));
+            (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
+        };
+        let quat = Vector4::new(gauss(), gauss(), gauss(), gauss()).normalize();
+        q.fixed_rows_mut::<4>(i).copy_from(&quat);
+    }
+    let v = SVector::from_fn(|_, _| uniform(-2.0, 2.0));
+    let vd = SVector::from_fn(|_, _| uniform(-5.0, 5.0));
     let u = SVector::from_fn(|i, _| {
         let spec = G::INPUTS[i];
         let hi = if spec.max.is_finite() { spec.max } else { 5.0 };
         uniform(spec.min, hi)
     });
-    RandomState { q, qd, qdd, u }
+    RandomState { q, v, vd, u }
 }
 
-fn pinv_solve<const NQ: usize, const NF: usize>(j: &SMatrix<f64, NF, NQ>, tau: &SVector<f64, NQ>) -> DVector<f64> {
-    let jt = DMatrix::from_column_slice(NQ, NF, j.transpose().as_slice());
-    let pinv = jt.pseudo_inverse(1e-12).expect("SVD of a finite matrix");
-    pinv * DVector::from_column_slice(tau.as_slice())
+/// pinv(J^T) tau for J^T of full column rank, by Householder QR (nalgebra):
+/// f = R^-1 Q^T tau. Accurate to the condition number times rounding;
+/// nalgebra's SVD pseudo-inverse of these tall matrices was measured a
+/// thousand times less accurate (1e-11 against 1e-15 on spatial4).
+fn pinv_solve<const NV: usize, const NF: usize>(j: &SMatrix<f64, NF, NV>, tau: &SVector<f64, NV>) -> DVector<f64> {
+    let jt = DMatrix::from_column_slice(NV, NF, j.transpose().as_slice());
+    let qr = jt.qr();
+    let qt_tau = qr.q().transpose() * DVector::from_column_slice(tau.as_slice());
+    qr.r().solve_upper_triangular(&qt_tau).unwrap_or_else(|| DVector::from_element(NF, f64::NAN))
+}
+
+fn dvec<const N: usize>(v: SVector<f64, N>) -> DVector<f64> {
+    DVector::from_column_slice(v.as_slice())
+}
+
+/// The speeds B(xi) xi' of a configuration in chart coordinates xi around
+/// q (q(xi) = q (+) xi): the identity but for a spatial base's attitude,
+/// whose body angular velocity is J_r(phi) phi'.
+fn chart_speeds<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    xi: &SVector<f64, NV>,
+    xi_rate: &SVector<f64, NV>,
+) -> SVector<f64, NV> {
+    let mut v = *xi_rate;
+    if let Some(i) = G::QUATERNION {
+        let phi = Vector3::new(xi[i], xi[i + 1], xi[i + 2]);
+        let rate = Vector3::new(xi_rate[i], xi_rate[i + 1], xi_rate[i + 2]);
+        v.fixed_rows_mut::<3>(i).copy_from(&(manifold::right_jacobian(&phi) * rate));
+    }
+    v
 }
 
 /// Runs every check on `samples` random states drawn from `seed`.
-pub fn verify<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+pub fn verify<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     samples: usize,
     seed: u64,
 ) -> Result<Vec<Check>, Error> {
-    let model = Model::<G, NQ, NU, NF>::with_defaults();
-    let mut ws = Workspace::<G, NQ, NU, NF>::new();
+    let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
+    let params = *model.params();
+    let p = params.as_slice();
+    let mut ws = Workspace::<G, NQ, NV, NU, NF>::new();
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    let gravity = model.params().get("gravity").expect("every model has a gravity parameter");
+    let gravity = p[G::STRUCTURE.gravity];
 
-    let mut c_jee = Accumulator::new("J_EE", "central differences of x_EE", 1e-8);
+    let mut c_jee = Accumulator::new("J_EE", "central differences of x_EE along q (+) h v", 1e-8);
+    let mut c_n = Accumulator::new("N", "d/dh of q (+) h v, the exponential map", 1e-8);
     let mut c_t = Accumulator::new("T", "sum of m|v|^2/2 + w'Iw/2 from body poses", 1e-8);
-    let mut c_m = Accumulator::new("M", "Hessian of T in qd (exact for a quadratic)", 1e-10);
+    let mut c_m = Accumulator::new("M", "Hessian of T in v (exact for a quadratic)", 1e-10);
     let mut c_vg = Accumulator::new("V_gravity", "sum of m g <up, com> from body poses", 1e-12);
-    let mut c_g = Accumulator::new("G", "gradient of V_gravity", 1e-8);
-    let mut c_k = Accumulator::new("K", "gradient of V_spring", 1e-8);
-    let mut c_cor = Accumulator::new("coriolis", "d/dt dT/dqd - dT/dq from T alone", 1e-7);
-    let mut c_cmat = Accumulator::new("C", "C(q, qd) qd equals the coriolis vector", 1e-12);
+    let mut c_g = Accumulator::new("G", "gradient of V_gravity along q (+) h v", 1e-8);
+    let mut c_k = Accumulator::new("K", "gradient of V_spring along q (+) h v", 1e-8);
+    let mut c_cor = Accumulator::new("coriolis", "Lagrange in chart coordinates, from T alone", 1e-7);
+    let mut c_cmat = Accumulator::new("C", "C(q, v) v equals the coriolis vector", 1e-12);
     let mut c_c0 = Accumulator::new("C", "C(q, 0) = 0", 1e-15);
     let mut c_skew = Accumulator::new("C", "Mdot - 2C skew (Mdot by differences of M)", 1e-7);
     let mut c_d = Accumulator::new("D", "symmetric, positive semi-definite", 1e-14);
     let mut c_a = Accumulator::new("A", "virtual work of rotors and tendons", 1e-8);
     let mut c_dyn_m = Accumulator::new("dynamics.M", "Kane's M equals the Hessian-of-T M", 1e-12);
-    let mut c_dyn_h = Accumulator::new("dynamics.h", "A u - C qd - D qd - G - K from the terms", 1e-12);
-    let mut c_static = Accumulator::new("static_estimate", "pinv(J_EE^T)(G + K - A u), nalgebra SVD", 1e-10);
-    let mut c_dynamic =
-        Accumulator::new("dynamic_estimate", "pinv(J_EE^T)(M qdd + C qd + D qd + G + K - A u), nalgebra", 1e-10);
+    let mut c_dyn_h = Accumulator::new("dynamics.h", "A u - C v - D v - G - K from the terms", 1e-12);
+    let mut c_static = Accumulator::new("static_estimate", "pinv(J_EE^T)(G + K - A u), nalgebra QR", 1e-10);
+    let mut c_dynamic = Accumulator::new("dynamic_estimate", "pinv(J_EE^T)(M v' + C v + D v + G + K - A u), QR", 1e-10);
+    let mut o_rnea = Accumulator::new("M v' + C v + G", "oracle: recursive Newton-Euler", 1e-10);
+    let mut o_x = Accumulator::new("x_EE", "oracle: forward kinematics", 1e-12);
+    let mut o_j = Accumulator::new("J_EE", "oracle: EE velocity per unit speed", 1e-12);
+    let mut o_t = Accumulator::new("T", "oracle: sum of 1/2 (m|v_c|^2 + w'Iw) over bodies", 1e-12);
+    let mut o_a = Accumulator::new("A", "oracle: thrusts, reaction torques, tendon moments", 1e-12);
+    let mut o_kd = Accumulator::new("K + D v", "oracle: joint springs and dampers", 1e-12);
+    let mut o_fd = Accumulator::new("forward_dynamics", "oracle: residual of the whole equation with J_EE^T f", 1e-9);
 
     for _ in 0..samples {
-        let s = random_state::<G, NQ, NU, NF>(&mut rng);
-        let (q, qd, qdd, u) = (&s.q, &s.qd, &s.qdd, &s.u);
+        let s = random_state::<G, NQ, NV, NU, NF>(&mut rng);
+        let (q, v, vd, u) = (&s.q, &s.v, &s.vd, &s.u);
+        let step = |x: &SVector<f64, NQ>, d: &SVector<f64, NV>, h: f64| manifold::step::<G, NQ, NV, NU, NF>(x, d, h);
 
         let j = estimator::compute_ee_jacobian(&model, &mut ws, q)?;
-        let j_num = fd::jacobian(q, fd::STEP, |x| estimator::compute_ee_position(&model, &mut ws, x))?;
+        let j_num = manifold::jacobian::<G, Error, NQ, NV, NU, NF>(q, |x| {
+            estimator::compute_ee_position(&model, &mut ws, x).map(dvec)
+        })?;
         c_jee.add(j.as_slice(), j_num.as_slice());
 
-        // T from body poses: velocities and rotation rates by differences along qd.
-        let t = estimator::compute_kinetic_energy(&model, &mut ws, q, qd)?;
+        let n = estimator::compute_configuration_rate_matrix(&model, &mut ws, q)?;
+        let qdot = manifold::along::<G, Error, NQ, NV, NU, NF>(q, v, fd::STEP, |x| Ok(dvec(*x)))?;
+        c_n.add((n * v).as_slice(), qdot.as_slice());
+
+        // T from body poses: velocities and rotation rates by differences along v.
+        let t = estimator::compute_kinetic_energy(&model, &mut ws, q, v)?;
         let (plus, minus) =
-            (bodies(&model, &mut ws, &(q + qd * fd::STEP))?, bodies(&model, &mut ws, &(q - qd * fd::STEP))?);
+            (bodies(&model, &mut ws, &step(q, v, fd::STEP))?, bodies(&model, &mut ws, &step(q, v, -fd::STEP))?);
         let here = bodies(&model, &mut ws, q)?;
         let mut t_num = 0.0;
         let mut v_num = 0.0;
         for b in 0..here.mass.len() {
-            let v = (&plus.com[b] - &minus.com[b]) / (2.0 * fd::STEP);
+            let vc = (&plus.com[b] - &minus.com[b]) / (2.0 * fd::STEP);
             let rate = (&plus.rotation[b] - &minus.rotation[b]) / (2.0 * fd::STEP);
             let w = body_angular_velocity(&here.rotation[b], &rate);
-            t_num += 0.5 * here.mass[b] * v.norm_squared() + 0.5 * (w.transpose() * &here.inertia[b] * &w)[0];
+            t_num += 0.5 * here.mass[b] * vc.norm_squared() + 0.5 * (w.transpose() * &here.inertia[b] * &w)[0];
             let up = here.com[b][here.com[b].len() - 1];
             v_num += here.mass[b] * gravity * up;
         }
@@ -171,61 +243,77 @@ pub fn verify<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, c
         c_vg.add(&[estimator::compute_gravity_potential(&model, &mut ws, q)?], &[v_num]);
 
         let m = estimator::compute_mass_matrix(&model, &mut ws, q)?;
-        let m_num = fd::hessian(qd, 1.0, |v| estimator::compute_kinetic_energy(&model, &mut ws, q, v))?;
+        let m_num = fd::hessian(v, 1.0, |w| estimator::compute_kinetic_energy(&model, &mut ws, q, w))?;
         c_m.add(m.as_slice(), m_num.as_slice());
 
         let g = estimator::compute_generalized_gravity(&model, &mut ws, q)?;
-        c_g.add(
-            g.as_slice(),
-            fd::gradient(q, fd::STEP, |x| estimator::compute_gravity_potential(&model, &mut ws, x))?.as_slice(),
-        );
-        let k = estimator::compute_spring_forces(&model, &mut ws, q)?;
-        c_k.add(
-            k.as_slice(),
-            fd::gradient(q, fd::STEP, |x| estimator::compute_spring_potential(&model, &mut ws, x))?.as_slice(),
-        );
-
-        // Euler-Lagrange from T alone, along q(s) = q + s qd at constant qd:
-        // C qd = d/ds [dT/dqd](q + s qd) - dT/dq. dT/dqd is exact with h = 1
-        // (T is quadratic in qd).
-        let coriolis = estimator::compute_coriolis(&model, &mut ws, q, qd)?;
-        let dt_dqd_rate = fd::derivative(1e-5, |s| {
-            fd::gradient(qd, 1.0, |v| estimator::compute_kinetic_energy(&model, &mut ws, &(q + qd * s), v))
+        let g_num = manifold::jacobian::<G, Error, NQ, NV, NU, NF>(q, |x| {
+            estimator::compute_gravity_potential(&model, &mut ws, x).map(|e| DVector::from_element(1, e))
         })?;
-        let dt_dq = fd::gradient(q, fd::STEP, |x| estimator::compute_kinetic_energy(&model, &mut ws, x, qd))?;
-        c_cor.add(coriolis.as_slice(), (dt_dqd_rate - dt_dq).as_slice());
+        c_g.add(g.as_slice(), g_num.as_slice());
+        let k = estimator::compute_spring_forces(&model, &mut ws, q)?;
+        let k_num = manifold::jacobian::<G, Error, NQ, NV, NU, NF>(q, |x| {
+            estimator::compute_spring_potential(&model, &mut ws, x).map(|e| DVector::from_element(1, e))
+        })?;
+        c_k.add(k.as_slice(), k_num.as_slice());
 
-        let c = estimator::compute_coriolis_matrix(&model, &mut ws, q, qd)?;
-        c_cmat.add((c * qd).as_slice(), coriolis.as_slice());
+        // Lagrange's equations in chart coordinates xi around q, from T alone:
+        // T_chart(xi, xi') = T(q (+) xi, B(xi) xi'). At xi = 0 (B = I, and
+        // B' v = 0 because w x w = 0) the velocity-product forces are
+        // C v = d/ds [dT_chart/dxi'](s v, v) - dT_chart/dxi (0, v). dT/dxi' is
+        // exact with h = 1 (T is quadratic in the speeds).
+        let mut t_chart = |xi: &SVector<f64, NV>, rate: &SVector<f64, NV>| {
+            estimator::compute_kinetic_energy(
+                &model,
+                &mut ws,
+                &step(q, xi, 1.0),
+                &chart_speeds::<G, NQ, NV, NU, NF>(xi, rate),
+            )
+        };
+        let momentum_rate = fd::derivative(1e-5, |s| fd::gradient(v, 1.0, |r| t_chart(&(v * s), r)))?;
+        let dt_dxi = fd::gradient(&SVector::<f64, NV>::zeros(), fd::STEP, |xi| t_chart(xi, v))?;
+        let coriolis = estimator::compute_coriolis(&model, &mut ws, q, v)?;
+        c_cor.add(coriolis.as_slice(), (momentum_rate - dt_dxi).as_slice());
+
+        let c = estimator::compute_coriolis_matrix(&model, &mut ws, q, v)?;
+        c_cmat.add((c * v).as_slice(), coriolis.as_slice());
         c_c0.add_residual(estimator::compute_coriolis_matrix(&model, &mut ws, q, &SVector::zeros())?.as_slice(), 0.0);
-        let m_dot = (estimator::compute_mass_matrix(&model, &mut ws, &(q + qd * fd::STEP))?
-            - estimator::compute_mass_matrix(&model, &mut ws, &(q - qd * fd::STEP))?)
+        let m_dot = (estimator::compute_mass_matrix(&model, &mut ws, &step(q, v, fd::STEP))?
+            - estimator::compute_mass_matrix(&model, &mut ws, &step(q, v, -fd::STEP))?)
             / (2.0 * fd::STEP);
-        let n = m_dot - c * 2.0;
-        c_skew.add_residual((n + n.transpose()).as_slice(), m_dot.abs().max());
+        let skew = m_dot - c * 2.0;
+        c_skew.add_residual((skew + skew.transpose()).as_slice(), m_dot.abs().max());
 
         let d = estimator::compute_damping_matrix(&model, &mut ws)?;
-        let min_eig = DMatrix::from_column_slice(NQ, NQ, d.as_slice()).symmetric_eigenvalues().min().min(0.0);
+        let min_eig = DMatrix::from_column_slice(NV, NV, d.as_slice()).symmetric_eigenvalues().min().min(0.0);
         c_d.add_residual(&[(d - d.transpose()).abs().max(), min_eig], d.abs().max());
 
-        // Virtual work: thrust u_i along a_i at r_i(q) gives (dr_i/dq)^T a_i;
-        // a tendon whose length changes by L(q) gives -dL/dq.
+        // Virtual work: thrust u_i along a_i at r_i(q) gives (dr_i/dv)^T a_i, plus
+        // the reaction torque's spin c u_i a_i^body . w_base; a tendon whose
+        // length changes by L(q) gives -dL/dv. The rotor's thrust scale and
+        // reaction coefficient come from the structure.
         let a = estimator::compute_input_matrix(&model, &mut ws, q)?;
         let here = actuators(&model, &mut ws, q)?;
-        let mut a_num = SMatrix::<f64, NQ, NU>::zeros();
+        let mut a_num = SMatrix::<f64, NV, NU>::zeros();
         let (mut rotor, mut tendon) = (0, 0);
         for (col, spec) in G::INPUTS.iter().enumerate() {
-            for i in 0..NQ {
-                let (mut xp, mut xm) = (*q, *q);
-                xp[i] += fd::STEP;
-                xm[i] -= fd::STEP;
-                let (p, mm) = (actuators(&model, &mut ws, &xp)?, actuators(&model, &mut ws, &xm)?);
+            for i in 0..NV {
+                let e = SVector::<f64, NV>::from_fn(|r, _| f64::from(u8::from(r == i)));
+                let (pl, mi) = (
+                    actuators(&model, &mut ws, &step(q, &e, fd::STEP))?,
+                    actuators(&model, &mut ws, &step(q, &e, -fd::STEP))?,
+                );
                 a_num[(i, col)] = match spec.kind {
                     InputKind::Thrust => {
-                        let dr = (&p.rotor_position[rotor] - &mm.rotor_position[rotor]) / (2.0 * fd::STEP);
-                        dr.dot(&here.rotor_axis[rotor])
+                        let r = &G::STRUCTURE.rotors[rotor];
+                        let dr = (&pl.rotor_position[rotor] - &mi.rotor_position[rotor]) / (2.0 * fd::STEP);
+                        let mut work = dr.dot(&here.rotor_axis[rotor]);
+                        if G::QUATERNION.is_some() && (3..6).contains(&i) {
+                            work += r.spin * Structure::value(p, r.reaction) * r.axis[i - 3];
+                        }
+                        p[r.thrust_scale] * work
                     }
-                    InputKind::Tension => -(p.tendon_length[tendon] - mm.tendon_length[tendon]) / (2.0 * fd::STEP),
+                    InputKind::Tension => -(pl.tendon_length[tendon] - mi.tendon_length[tendon]) / (2.0 * fd::STEP),
                 };
             }
             match spec.kind {
@@ -235,22 +323,44 @@ pub fn verify<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, c
         }
         c_a.add(a.as_slice(), a_num.as_slice());
 
-        let terms = estimator::compute_dynamics(&model, &mut ws, q, qd, u)?;
+        let terms = estimator::compute_dynamics(&model, &mut ws, q, v, u)?;
         c_dyn_m.add(terms.mass_matrix.as_slice(), m.as_slice());
         let spring_gravity = g + k;
-        let h = a * u - coriolis - d * qd - spring_gravity;
+        let h = a * u - coriolis - d * v - spring_gravity;
         c_dyn_h.add(terms.bias.as_slice(), h.as_slice());
 
         let st = estimator::static_estimate(&model, &mut ws, q, u)?;
         c_static.add(st.force.as_slice(), pinv_solve(&j, &(spring_gravity - a * u)).as_slice());
-        let dy = estimator::dynamic_estimate(&model, &mut ws, q, qd, qdd, u)?;
-        let tau = m * qdd + coriolis + d * qd + spring_gravity - a * u;
+        let dy = estimator::dynamic_estimate(&model, &mut ws, q, v, vd, u)?;
+        let tau = m * vd + coriolis + d * v + spring_gravity - a * u;
         c_dynamic.add(dy.force.as_slice(), pinv_solve(&j, &tau).as_slice());
+
+        // The oracle: an implementation from the physics that shares nothing
+        // with the generated code.
+        let o = oracle::evaluate::<G, NQ, NV, NU, NF>(&params, q, v, vd);
+        o_rnea.add((m * vd + coriolis + g).as_slice(), o.inverse_dynamics.as_slice());
+        o_x.add(estimator::compute_ee_position(&model, &mut ws, q)?.as_slice(), o.ee_position.as_slice());
+        o_j.add(j.as_slice(), o.ee_jacobian.as_slice());
+        o_t.add(&[t], &[o.kinetic_energy]);
+        o_a.add(a.as_slice(), o.input_matrix.as_slice());
+        o_kd.add((k + d * v).as_slice(), o.passive.as_slice());
+        // The simulator's right-hand side: its acceleration under an EE force
+        // must make the oracle's whole equation balance.
+        let f = SVector::<f64, NF>::from_fn(|i, _| 0.7 - 0.4 * i as f64);
+        let (_, vd_forward) = estimator::compute_forward_dynamics(&model, &mut ws, q, v, u, &f)?;
+        let balanced = oracle::evaluate::<G, NQ, NV, NU, NF>(&params, q, v, &vd_forward);
+        let u_d = DVector::from_column_slice(u.as_slice());
+        let applied = &balanced.input_matrix * u_d + dvec(oracle::ee_force::<G, NQ, NV, NU, NF>(&params, q, &f));
+        let residual = dvec(balanced.inverse_dynamics + balanced.passive) - &applied;
+        o_fd.add_residual(residual.as_slice(), worst(applied.iter().copied()));
     }
-    Ok([c_jee, c_t, c_m, c_vg, c_g, c_k, c_cor, c_cmat, c_c0, c_skew, c_d, c_a, c_dyn_m, c_dyn_h, c_static, c_dynamic]
-        .into_iter()
-        .map(Accumulator::finish)
-        .collect())
+    Ok([
+        c_jee, c_n, c_t, c_m, c_vg, c_g, c_k, c_cor, c_cmat, c_c0, c_skew, c_d, c_a, c_dyn_m, c_dyn_h, c_static,
+        c_dynamic, o_rnea, o_x, o_j, o_t, o_a, o_kd, o_fd,
+    ]
+    .into_iter()
+    .map(Accumulator::finish)
+    .collect())
 }
 
 /// The table `am verify` prints.
@@ -294,9 +404,15 @@ mod tests {
 
     #[test]
     fn every_model_passes_with_few_samples() {
-        // The full run is `am verify`; this keeps the library path honest.
-        let checks = verify::<estimator::planar4::Planar4, 7, 4, 2>(3, 7).unwrap();
-        assert_eq!(checks.len(), 16);
-        assert!(checks.iter().all(|c| c.passed), "{}", table("planar4", 3, 7, &checks));
+        // The full run is `am verify`; this keeps the library path honest
+        // for every generated model.
+        macro_rules! check {
+            ($name:ident, $ty:ty, $nq:literal, $nv:literal, $nu:literal, $nf:literal) => {
+                let checks = verify::<$ty, $nq, $nv, $nu, $nf>(3, 7).unwrap();
+                assert_eq!(checks.len(), 24);
+                assert!(checks.iter().all(|c| c.passed), "{}", table(stringify!($name), 3, 7, &checks));
+            };
+        }
+        estimator::for_each_model!(check);
     }
 }

@@ -58,8 +58,8 @@ fn sim_wall_writes_the_log_the_figure_and_the_summary() {
     assert_eq!(code, 0, "{stderr}");
     let text = std::fs::read_to_string(&forces).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("t,fx,fy,sigma_min"));
-    assert_eq!(lines.next(), Some("0.0,NaN,NaN,NaN"), "no acceleration from a single sample");
+    assert_eq!(lines.next(), Some("t,fx,fy,sigma_min,resolved"));
+    assert_eq!(lines.next(), Some("0.0,NaN,NaN,NaN,NaN"), "no acceleration from a single sample");
     assert_eq!(lines.count(), 10_000);
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -197,7 +197,7 @@ fn estimate_runs_every_method_on_a_log() {
         dir.join("w.csv").to_str().unwrap(),
     ]);
     assert_ne!(code, 0);
-    assert!(stderr.contains("--weights: 3 values given, planar4 has 7 coordinates"), "{stderr}");
+    assert!(stderr.contains("--weights: 3 values given, planar4 has 7 speeds"), "{stderr}");
     let (code, _, stderr) = am(&[
         "estimate",
         "--model",

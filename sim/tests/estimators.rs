@@ -16,9 +16,9 @@ use estimator::planar4::Planar4;
 use sim::scenario::{self, Scenario, Source};
 use sim::study::{best_bandwidth, cases, mean, run, Record, REALISTIC, SEEDS};
 
-fn wall() -> Scenario<Planar4, 7, 4, 2> {
+fn wall() -> Scenario<Planar4, 7, 7, 4, 2> {
     let source = Source::load("wall").unwrap();
-    scenario::check(&source, source.parse().unwrap()).unwrap()
+    scenario::check(&source, source.parse().unwrap(), &Default::default()).unwrap()
 }
 
 fn noise_records(level: f64) -> Vec<Record> {

@@ -11,19 +11,19 @@ use sim::scenario::{self, Scenario, Source};
 use sim::simulate::{simulate_all, Run};
 use sim::summary::{summarize, MethodSummary, Summary};
 
-type Planar4Scenario = Scenario<Planar4, 7, 4, 2>;
+type Planar4Scenario = Scenario<Planar4, 7, 7, 4, 2>;
 
 fn load(spec: &str) -> Planar4Scenario {
     let source = Source::load(spec).unwrap();
-    scenario::check(&source, source.parse().unwrap()).unwrap()
+    scenario::check(&source, source.parse().unwrap(), &Default::default()).unwrap()
 }
 
 fn from_text(text: &str) -> Result<Planar4Scenario, String> {
     let source = Source { name: "test".into(), origin: "test.toml".into(), text: text.into() };
-    scenario::check(&source, source.parse()?)
+    scenario::check(&source, source.parse()?, &Default::default())
 }
 
-fn wall() -> (Run<7, 4, 2>, Summary) {
+fn wall() -> (Run<7, 7, 4, 2>, Summary) {
     let run = simulate_all(&load("wall")).unwrap();
     let summary = summarize("wall", &run);
     (run, summary)
@@ -89,7 +89,7 @@ fn contact_onset_is_located_by_the_integrator() {
 fn the_log_has_every_column_and_one_row_per_control_step() {
     let (run, _) = wall();
     let mut buf = Vec::new();
-    sim::log::write_csv::<Planar4, 7, 4, 2>(&run, &mut buf).unwrap();
+    sim::log::write_csv::<Planar4, 7, 7, 4, 2>(&run, &mut buf).unwrap();
     let text = String::from_utf8(buf).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -133,17 +133,18 @@ fn the_log_has_every_column_and_one_row_per_control_step() {
 fn replaying_the_log_reproduces_the_simulators_estimates() {
     let (run, _) = wall();
     let mut buf = Vec::new();
-    sim::log::write_csv::<Planar4, 7, 4, 2>(&run, &mut buf).unwrap();
+    sim::log::write_csv::<Planar4, 7, 7, 4, 2>(&run, &mut buf).unwrap();
     for (m, method) in Method::ALL.iter().enumerate() {
-        let rows = sim::replay::replay(load("wall").model, *method, &Default::default(), buf.as_slice()).unwrap();
-        assert_eq!(rows.len(), run.samples.len());
-        for (k, (t, f, _)) in rows.iter().enumerate() {
-            assert_eq!(*t, run.samples[k].t);
+        let replayed = sim::replay::replay(load("wall").model, *method, &Default::default(), buf.as_slice()).unwrap();
+        assert_eq!(replayed.rows.len(), run.samples.len());
+        assert!(replayed.warnings.is_empty(), "{:?}", replayed.warnings);
+        for (k, row) in replayed.rows.iter().enumerate() {
+            assert_eq!(row.t, run.samples[k].t);
             match run.estimates[m][k] {
                 Some(e) => {
-                    assert!((e.force - f).norm() <= 1e-12 * e.force.norm().max(1.0), "{} row {k}", method.name())
+                    assert_eq!(e.force, row.force, "{} row {k}: replay must reproduce the run exactly", method.name())
                 }
-                None => assert!(f[0].is_nan()),
+                None => assert!(row.force[0].is_nan()),
             }
         }
     }
@@ -186,7 +187,7 @@ fn rotor_lag_noise_and_waypoints_behave_as_specified() {
     // Noise reaches only the measurements: the truth is the same as without noise.
     let mut quiet = sc.clone();
     quiet.noise_q = Default::default();
-    quiet.noise_qd = Default::default();
+    quiet.noise_v = Default::default();
     let clean = simulate_all(&quiet).unwrap();
     for (a, b) in run.samples.iter().zip(&clean.samples) {
         assert_eq!(a.q, b.q);
@@ -275,21 +276,26 @@ fn a_bad_scenario_names_the_file_key_and_problem() {
 }
 
 #[test]
-fn the_lqr_gains_solve_the_riccati_equation() {
-    // The gains the controller uses come from CARE; rebuilding them from the
-    // model's inertia and checking the Riccati residual guards both.
-    use estimator::nalgebra::DMatrix;
+fn the_pitch_gains_are_the_closed_form_lqr_of_the_hanging_manipulators_inertia() {
+    // For theta'' = tau / I with weights Q = diag(q1, q2), R = r the Riccati
+    // equation solves in closed form: K = [sqrt(q1 / r), sqrt(q2 / r + 2 I sqrt(q1 / r))].
+    // I is the pitch inertia about the base COM with the arm hanging,
+    // computed here by hand from MODEL.md: the base rod m_b (2 r_b)^2 / 12
+    // plus each link's m l^2 / 12 + m d^2 at its COM distance d. A
+    // controller that used the wrong inertia (the base's alone, or M at
+    // another configuration), or an LQR solver that drifted, fails this.
     let sc = load("wall");
-    let mut ws = estimator::planar4::Workspace::new();
-    let m = estimator::compute_mass_matrix(&sc.model, &mut ws, &Default::default()).unwrap();
-    let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
-    let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0 / m[(2, 2)]]);
-    let q = DMatrix::from_diagonal(&estimator::nalgebra::DVector::from_column_slice(&sc.controller.pitch_q));
-    let r = DMatrix::from_element(1, 1, sc.controller.pitch_r);
-    let p = sim::lqr::care(&a, &b, &q, &r).unwrap();
-    assert!(sim::lqr::riccati_residual(&a, &b, &q, &r, &p).norm() < 1e-9 * p.norm());
+    let (m_b, r_b, m, l) = (0.5, 0.1, 0.01, 0.1);
+    let inertia = m_b * (2.0 * r_b) * (2.0 * r_b) / 12.0
+        + (0..4).map(|i| m * l * l / 12.0 + m * (l * (i as f64 + 0.5)).powi(2)).sum::<f64>();
+    let sim::controller::ControllerSettings::Planar(settings) = &sc.controller;
+    let ([q1, q2], r) = (settings.pitch_q, settings.pitch_r);
+    let k1 = (q1 / r).sqrt();
+    let expected = [k1, (q2 / r + 2.0 * inertia * k1).sqrt()];
     let controller =
-        sim::controller::PlanarCascade::new(sc.model, sc.controller.clone(), sc.tensions, sc.control_rate).unwrap();
-    let k = sim::lqr::lqr(&a, &b, &q, &r).unwrap();
-    assert_eq!(controller.pitch_gain(), [k[0], k[1]]);
+        sim::controller::PlanarCascade::new(sc.model, settings.clone(), sc.tensions, sc.control_rate).unwrap();
+    let k = controller.pitch_gain();
+    for i in 0..2 {
+        assert!((k[i] - expected[i]).abs() < 1e-9 * expected[i], "gain {i}: {} vs closed form {}", k[i], expected[i]);
+    }
 }

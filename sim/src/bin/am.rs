@@ -3,12 +3,15 @@
 //! Subcommand names, flags, column names and JSON keys are a contract with
 //! tools outside this repository; change them only with a migration note.
 
-use std::io;
+use std::io::{self, IsTerminal};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::{Duration, Instant};
 
-use clap::{builder::PossibleValuesParser, Parser, Subcommand};
-use estimator::GeneratedModel;
+use clap::{builder::PossibleValuesParser, Args, Parser, Subcommand};
+use estimator::{GeneratedModel, Resolution};
 use sim::methods::Method;
+use sim::params::Overrides;
 use sim::{output, scenario, simulate, summary, terms, verify};
 
 #[derive(Parser)]
@@ -22,9 +25,26 @@ fn model_arg() -> PossibleValuesParser {
     PossibleValuesParser::new(estimator::MODEL_NAMES)
 }
 
+/// Model parameters at run time.
+#[derive(Args, Clone, Debug, Default)]
+struct ParamArgs {
+    /// A model parameter, `name=value` (repeatable; names from the model's manifest).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    param: Vec<String>,
+    /// A TOML file of `name = value` parameters (repeatable; applied before --param).
+    #[arg(long = "params", value_name = "FILE")]
+    params: Vec<PathBuf>,
+}
+
+impl ParamArgs {
+    fn overrides(&self) -> Result<Overrides, String> {
+        Overrides::parse(&self.params, &self.param)
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Check every generated term against independent finite differences.
+    /// Check every generated term against independent finite differences and a Newton-Euler oracle.
     Verify {
         /// Model to check (default: every generated model).
         #[arg(long, value_parser = model_arg())]
@@ -35,7 +55,7 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
-    /// Evaluate every Euler-Lagrange term at states read as JSON lines on stdin.
+    /// Evaluate every term of the equations of motion at states read as JSON lines on stdin.
     Terms {
         #[arg(long, value_parser = model_arg())]
         model: String,
@@ -49,16 +69,25 @@ enum Command {
         /// Bandwidth of the momentum observer and the filtered dynamic estimate [Hz].
         #[arg(long, default_value_t = sim::methods::DEFAULT_BANDWIDTH)]
         bandwidth: f64,
-        /// Row weights of the weighted estimate, one per coordinate, comma-separated
-        /// (default: each row in newtons, divided by the EE's lever about its coordinate).
+        /// Row weights of the weighted estimate, one per speed, comma-separated
+        /// (default: each row in newtons, divided by the EE's lever about its speed).
         #[arg(long, value_delimiter = ',')]
         weights: Option<Vec<f64>>,
-        /// Log with columns t, the coordinates, their rates and the inputs (by name); `-` for stdin.
+        /// Generalised-force noise [N, N m] behind the `resolved` flag: a force
+        /// direction is resolved when this noise moves it by at most --force-noise.
+        #[arg(long, default_value_t = Resolution::DEFAULT.generalized_force_noise)]
+        generalized_force_noise: f64,
+        /// The largest force error [N] a resolved direction may carry.
+        #[arg(long, default_value_t = Resolution::DEFAULT.force_noise)]
+        force_noise: f64,
+        #[command(flatten)]
+        params: ParamArgs,
+        /// Log with columns t, the coordinates, the speeds and the inputs (by name); `-` for stdin.
         #[arg(long)]
-        input: std::path::PathBuf,
-        /// Output CSV: t, the force components, sigma_min.
+        input: PathBuf,
+        /// Output CSV: t, the force components, sigma_min, resolved.
         #[arg(long)]
-        out: std::path::PathBuf,
+        out: PathBuf,
     },
     /// Every estimator over sensor noise, rotor lag and model error, several seeds, in parallel.
     Study {
@@ -67,25 +96,35 @@ enum Command {
         scenario: String,
         /// Directory for study.csv, study.md and the figures.
         #[arg(long, default_value = "out/study")]
-        out: std::path::PathBuf,
+        out: PathBuf,
         /// Seeds per noise level (1 to 4).
         #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..=4))]
         seeds: u64,
+        #[command(flatten)]
+        params: ParamArgs,
     },
     /// Simulate a scenario (built-in name such as `wall`, or a .toml file).
     Sim {
         scenario: String,
         /// Directory for the log, figures and summary.
         #[arg(long, default_value = "out")]
-        out: std::path::PathBuf,
+        out: PathBuf,
+        #[command(flatten)]
+        params: ParamArgs,
     },
 }
 
-fn verify_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+fn verify_model<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
     samples: usize,
     seed: u64,
 ) -> Result<bool, String> {
-    let checks = verify::verify::<G, NQ, NU, NF>(samples, seed).map_err(|e| format!("{}: {e}", G::NAME))?;
+    let checks = verify::verify::<G, NQ, NV, NU, NF>(samples, seed).map_err(|e| format!("{}: {e}", G::NAME))?;
     print!("{}", verify::table(G::NAME, samples, seed, &checks));
     let failed: Vec<_> = checks.iter().filter(|c| !c.passed).collect();
     if failed.is_empty() {
@@ -96,9 +135,14 @@ fn verify_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize,
     Ok(failed.is_empty())
 }
 
-fn terms_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
-) -> Result<bool, String> {
-    let failed = terms::run::<G, NQ, NU, NF>(io::stdin().lock(), io::stdout().lock(), io::stderr().lock())
+fn terms_model<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>() -> Result<bool, String> {
+    let failed = terms::run::<G, NQ, NV, NU, NF>(io::stdin().lock(), io::stdout().lock(), io::stderr().lock())
         .map_err(|e| format!("I/O error: {e}"))?;
     if failed > 0 {
         eprintln!("{failed} line(s) could not be answered");
@@ -106,13 +150,52 @@ fn terms_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, 
     Ok(failed == 0)
 }
 
-fn sim_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+/// A progress bar on stderr, shown only on a terminal and only once the
+/// run has taken a second.
+struct Progress {
+    bar: indicatif::ProgressBar,
+    started: Instant,
+    shown: bool,
+}
+
+impl Progress {
+    fn new(total_seconds: f64) -> Self {
+        let bar = indicatif::ProgressBar::with_draw_target(
+            Some((total_seconds * 1000.0).round() as u64),
+            indicatif::ProgressDrawTarget::hidden(),
+        );
+        if let Ok(style) =
+            indicatif::ProgressStyle::with_template("{bar:40} {msg} simulated, {elapsed} elapsed, eta {eta}")
+        {
+            bar.set_style(style);
+        }
+        Self { bar, started: Instant::now(), shown: false }
+    }
+
+    fn at(&mut self, t: f64) {
+        if !self.shown && self.started.elapsed() > Duration::from_secs(1) && io::stderr().is_terminal() {
+            self.bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            self.shown = true;
+        }
+        if self.shown {
+            self.bar.set_position((t * 1000.0).round() as u64);
+            self.bar.set_message(format!("{t:.1} s"));
+        }
+    }
+}
+
+fn sim_model<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     source: &scenario::Source,
     file: scenario::ScenarioFile,
-    out: &std::path::Path,
+    overrides: &Overrides,
+    out: &Path,
 ) -> Result<bool, String> {
-    let scenario = scenario::check::<G, NQ, NU, NF>(source, file)?;
-    let run = simulate::simulate_all(&scenario).map_err(|e| format!("{}: {e}", source.origin))?;
+    let scenario = scenario::check::<G, NQ, NV, NU, NF>(source, file, overrides)?;
+    let mut progress = Progress::new(scenario.duration);
+    let specs = sim::methods::EstimatorSpec::all(scenario.estimators);
+    let run = simulate::simulate_with(&scenario, &specs, sim::integrate::Settings::SIMULATION, |t| progress.at(t))
+        .map_err(|e| format!("{}: {e}", source.origin))?;
+    progress.bar.finish_and_clear();
     let summary = summary::summarize(&scenario.name, &run);
     let written = output::write_all(&scenario, &run, &summary, out)?;
     print!("{}", summary::table(&summary, &G::FORCE_AXES));
@@ -124,69 +207,94 @@ fn sim_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, co
     Ok(true)
 }
 
-fn estimate_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+struct EstimateArgs<'a> {
     method: Method,
     bandwidth: f64,
-    weights: &Option<Vec<f64>>,
-    input: &std::path::Path,
-    out: &std::path::Path,
+    weights: &'a Option<Vec<f64>>,
+    resolution: Resolution,
+    overrides: Overrides,
+    input: &'a Path,
+    out: &'a Path,
+}
+
+fn estimate_model<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    args: &EstimateArgs<'_>,
 ) -> Result<bool, String> {
-    let weights = match weights {
-        Some(w) if w.len() != NQ => {
+    let weights = match args.weights {
+        Some(w) if w.len() != NV => {
             return Err(format!(
-                "--weights: {} values given, {} has {NQ} coordinates ({})",
+                "--weights: {} values given, {} has {NV} speeds ({})",
                 w.len(),
                 G::NAME,
-                G::COORDINATES.join(", ")
+                G::VELOCITIES.join(", ")
             ))
         }
-        Some(w) => Some(estimator::nalgebra::SVector::<f64, NQ>::from_column_slice(w)),
+        Some(w) => Some(estimator::nalgebra::SVector::<f64, NV>::from_column_slice(w)),
         None => None,
     };
-    let settings = sim::methods::EstimatorSettings { bandwidth, weights };
-    let origin = input.display().to_string();
+    let settings = sim::methods::EstimatorSettings { bandwidth: args.bandwidth, weights, resolution: args.resolution };
+    let model = args.overrides.model::<G, NQ, NV, NU, NF>()?;
+    let origin = args.input.display().to_string();
     let reader: Box<dyn std::io::Read> = if origin == "-" {
         Box::new(io::stdin().lock())
     } else {
-        Box::new(std::fs::File::open(input).map_err(|e| format!("{origin}: cannot open: {e}"))?)
+        Box::new(std::fs::File::open(args.input).map_err(|e| format!("{origin}: cannot open: {e}"))?)
     };
-    let rows = match sim::replay::replay(
-        estimator::Model::<G, NQ, NU, NF>::with_defaults(),
-        method,
-        &settings,
-        io::BufReader::new(reader),
-    ) {
-        Ok(rows) => rows,
+    let replayed = match sim::replay::replay(model, args.method, &settings, io::BufReader::new(reader)) {
+        Ok(replayed) => replayed,
         Err(problems) => {
             for p in &problems {
                 eprintln!("{origin}: {p}");
             }
-            return Err(format!("{origin}: {} problem(s); {} was not written", problems.len(), out.display()));
+            return Err(format!("{origin}: {} problem(s); {} was not written", problems.len(), args.out.display()));
         }
     };
-    sim::atomic::publish(out, |tmp| {
+    for w in &replayed.warnings {
+        eprintln!("{origin}: warning: {w}");
+    }
+    sim::atomic::publish(args.out, |tmp| {
         let file = std::fs::File::create(tmp)?;
-        sim::replay::write(&rows, &G::FORCE_AXES, io::BufWriter::new(file)).map_err(io::Error::other)
+        sim::replay::write(&replayed.rows, &G::FORCE_AXES, io::BufWriter::new(file)).map_err(io::Error::other)
     })
-    .map_err(|e: io::Error| format!("{}: {e}", out.display()))?;
-    eprintln!("{}: {} rows, {} estimate, written to {}", origin, rows.len(), method.name(), out.display());
+    .map_err(|e: io::Error| format!("{}: {e}", args.out.display()))?;
+    eprintln!(
+        "{}: {} rows, {} estimate, written to {}",
+        origin,
+        replayed.rows.len(),
+        args.method.name(),
+        args.out.display()
+    );
     Ok(true)
 }
 
-fn study_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+fn study_model<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
     source: &scenario::Source,
     file: scenario::ScenarioFile,
+    overrides: &Overrides,
     seeds: usize,
-    out: &std::path::Path,
+    out: &Path,
 ) -> Result<bool, String> {
-    let base = scenario::check::<G, NQ, NU, NF>(source, file)?;
+    let base = scenario::check::<G, NQ, NV, NU, NF>(source, file, overrides)?;
     let cases = sim::study::cases(&sim::study::SEEDS[..seeds]);
     let bar = indicatif::ProgressBar::new(cases.len() as u64);
-    bar.set_style(
+    if let Ok(style) =
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} simulations, {elapsed} elapsed, eta {eta}")
-            .expect("a valid progress template"),
-    );
-    let started = std::time::Instant::now();
+    {
+        bar.set_style(style);
+    }
+    let started = Instant::now();
     let records = sim::study::run(&base, &cases, || bar.inc(1)).map_err(|e| format!("{}: {e}", source.origin))?;
     bar.finish_and_clear();
     let written = sim::study_report::write_all(&records, &G::FORCE_AXES, seeds, out)?;
@@ -194,7 +302,7 @@ fn study_model<G: GeneratedModel<NQ, NU, NF>, const NQ: usize, const NU: usize, 
     println!(
         "\n{} simulations x {} estimators in {:.1} s on {} threads",
         cases.len(),
-        sim::study::specs::<NQ>(None).len(),
+        sim::study::specs::<NV>(None).len(),
         started.elapsed().as_secs_f64(),
         rayon::current_num_threads()
     );
@@ -222,22 +330,50 @@ fn run(cli: Cli) -> Result<bool, String> {
         Command::Terms { model } => {
             estimator::with_model!(model.as_str(), terms_model()).ok_or_else(|| unknown(&model))?
         }
-        Command::Estimate { model, method, bandwidth, weights, input, out } => {
-            estimator::with_model!(model.as_str(), estimate_model(method, bandwidth, &weights, &input, &out))
-                .ok_or_else(|| unknown(&model))?
+        Command::Estimate {
+            model,
+            method,
+            bandwidth,
+            weights,
+            generalized_force_noise,
+            force_noise,
+            params,
+            input,
+            out,
+        } => {
+            let resolution = Resolution { generalized_force_noise, force_noise };
+            for (flag, value) in
+                [("--generalized-force-noise", generalized_force_noise), ("--force-noise", force_noise)]
+            {
+                if !(value.is_finite() && value > 0.0) {
+                    return Err(format!("{flag}: must be finite and positive, got {value}"));
+                }
+            }
+            let args = EstimateArgs {
+                method,
+                bandwidth,
+                weights: &weights,
+                resolution,
+                overrides: params.overrides()?,
+                input: &input,
+                out: &out,
+            };
+            estimator::with_model!(model.as_str(), estimate_model(&args)).ok_or_else(|| unknown(&model))?
         }
-        Command::Study { scenario, out, seeds } => {
+        Command::Study { scenario, out, seeds, params } => {
+            let overrides = params.overrides()?;
             let source = scenario::Source::load(&scenario)?;
             let file = source.parse()?;
             let model = file.model.clone();
-            estimator::with_model!(model.as_str(), study_model(&source, file, seeds as usize, &out))
+            estimator::with_model!(model.as_str(), study_model(&source, file, &overrides, seeds as usize, &out))
                 .ok_or_else(|| format!("{}: model: {}", source.origin, unknown(&model)))?
         }
-        Command::Sim { scenario, out } => {
+        Command::Sim { scenario, out, params } => {
+            let overrides = params.overrides()?;
             let source = scenario::Source::load(&scenario)?;
             let file = source.parse()?;
             let model = file.model.clone();
-            estimator::with_model!(model.as_str(), sim_model(&source, file, &out))
+            estimator::with_model!(model.as_str(), sim_model(&source, file, &overrides, &out))
                 .ok_or_else(|| format!("{}: model: {}", source.origin, unknown(&model)))?
         }
     }
