@@ -104,7 +104,8 @@ def model_module(m: dict, banner: list[str]) -> str:
     s = [_comment(banner)]
     s.append("use crate::generated::{CasadiFunction, Work};\n")
     s.append("use crate::structure::{BaseKind, InertiaParams, JointAxis, LinkStructure, RotorStructure, Structure, TendonStructure};\n")
-    s.append("use crate::{Constraint, GeneratedModel, InputKind, InputSpec, ParameterSpec};\n\n")
+    s.append("use crate::{Constraint, GeneratedModel, InputKind, InputSpec, ParameterSpec};\n")
+    s.append("use core::ffi::CStr;\n\n")
     s.append(f"/// Generalised coordinates: the length of q.\npub const NQ: usize = {nq};\n")
     s.append(f"/// Generalised speeds: the length of v (NQ when v is the rate of q).\npub const NV: usize = {nv};\n")
     s.append(f"/// Inputs: rotor thrusts, then tendon tensions.\npub const NU: usize = {nu};\n")
@@ -173,6 +174,11 @@ def model_module(m: dict, banner: list[str]) -> str:
     s.append(f"    const INPUTS: [InputSpec; NU] = [{inputs}];\n")
     s.append(f"    const FORCE_AXES: [&'static str; NF] = {_strings(m['force_axes'])};\n")
     s.append("    const STRUCTURE: &'static Structure = &STRUCTURE;\n")
+    cnames = lambda items: "[" + ", ".join(f'c"{n}"' for n in items) + "]"
+    s.append(f"    const COORDINATE_CNAMES: [&'static CStr; NQ] = {cnames(m['coordinates'])};\n")
+    s.append(f"    const VELOCITY_CNAMES: [&'static CStr; NV] = {cnames(m['velocities'])};\n")
+    s.append(f"    const INPUT_CNAMES: [&'static CStr; NU] = {cnames([i['name'] for i in m['inputs']])};\n")
+    s.append(f"    const PARAMETER_CNAMES: &'static [&'static CStr] = &{cnames([p['name'] for p in m['parameters']])};\n")
     s.append("    type Params = Params;\n")
     for group in ("Work", "StaticWork", "DynamicWork", "ObserverWork"):
         s.append(f"    type {group} = Work<{work[group]['sz_iw']}, {work[group]['sz_w']}>;\n")

@@ -292,6 +292,8 @@ pub struct StaticEstimator<
 > {
     model: Model<G, NQ, NV, NU, NF>,
     work: G::StaticWork,
+    /// The last accepted sample's time: samples must still come in order.
+    last_t: Option<f64>,
     estimate: Estimate<NF>,
 }
 
@@ -300,7 +302,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
 {
     /// An estimator for `model`.
     pub fn new(model: Model<G, NQ, NV, NU, NF>) -> Self {
-        Self { model, work: G::StaticWork::default(), estimate: Estimate::zero() }
+        Self { model, work: G::StaticWork::default(), last_t: None, estimate: Estimate::zero() }
     }
 
     /// The model it estimates with.
@@ -314,7 +316,8 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     }
 
     /// The static estimate of one sample with the input it applies; `v` is
-    /// checked but plays no part. Allocates nothing.
+    /// checked but plays no part, and `t` must follow the last sample's as
+    /// for every other estimator. Allocates nothing; on error nothing changes.
     pub fn update(
         &mut self,
         t: f64,
@@ -323,12 +326,20 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
         let q = validate::sample::<G, NQ, NV, NU, NF>(t, q, v, u)?;
+        if let Some(previous) = self.last_t {
+            if t <= previous {
+                return Err(Error::TimeNotIncreasing { previous, current: t });
+            }
+        }
         self.estimate = static_with(&self.model, &mut self.work, &q, u)?;
+        self.last_t = Some(t);
         Ok(Some(&self.estimate))
     }
 
-    /// Nothing to forget: every sample stands alone.
-    pub fn reset(&mut self) {}
+    /// Forgets the last sample's time (every estimate stands alone).
+    pub fn reset(&mut self) {
+        self.last_t = None;
+    }
 
     /// Never restarts: 0.
     pub fn restarts(&self) -> usize {

@@ -30,6 +30,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![deny(missing_docs)]
 
+mod any;
 mod error;
 mod estimate;
 mod filter;
@@ -46,6 +47,7 @@ mod terms;
 pub mod timing;
 mod validate;
 
+pub use any::{default_weights, AnyEstimator, Method};
 pub use error::Error;
 pub use estimate::{
     arm_only_estimate, dynamic_estimate, static_estimate, weighted_estimate, DynamicEstimator,

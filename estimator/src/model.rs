@@ -144,6 +144,18 @@ pub trait GeneratedModel<const NQ: usize, const NV: usize, const NU: usize, cons
     const FORCE_AXES: [&'static str; NF];
     /// The model's structure, for independent implementations.
     const STRUCTURE: &'static Structure;
+    /// The coordinates' names as C strings (for the C ABI).
+    #[doc(hidden)]
+    const COORDINATE_CNAMES: [&'static core::ffi::CStr; NQ];
+    /// The speeds' names as C strings.
+    #[doc(hidden)]
+    const VELOCITY_CNAMES: [&'static core::ffi::CStr; NV];
+    /// The inputs' names as C strings.
+    #[doc(hidden)]
+    const INPUT_CNAMES: [&'static core::ffi::CStr; NU];
+    /// The parameters' names as C strings, in vector order.
+    #[doc(hidden)]
+    const PARAMETER_CNAMES: &'static [&'static core::ffi::CStr];
     /// The parameter struct.
     type Params: Parameters;
     #[doc(hidden)]

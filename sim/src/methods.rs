@@ -1,10 +1,7 @@
 //! The estimation methods the simulator runs and `am estimate` replays.
 
 use estimator::nalgebra::SVector;
-use estimator::{
-    DynamicEstimator, FilteredDynamicEstimator, ForceEstimator, GeneratedModel, Model, MomentumObserver, Resolution,
-    StaticEstimator, Workspace,
-};
+use estimator::{AnyEstimator, DynamicEstimator, ForceEstimator, GeneratedModel, Model, Resolution};
 
 /// A force-estimation method, named as on the command line and in log columns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum)]
@@ -34,19 +31,24 @@ impl Method {
     }
 
     pub fn name(self) -> &'static str {
-        match self {
-            Method::Static => "static",
-            Method::Dynamic => "dynamic",
-            Method::DynamicFiltered => "dynamic-filtered",
-            Method::Momentum => "momentum",
-            Method::ArmOnly => "arm-only",
-            Method::Weighted => "weighted",
-        }
+        self.method().name()
     }
 
     /// Whether the method filters with the observer bandwidth.
     pub fn has_bandwidth(self) -> bool {
-        matches!(self, Method::DynamicFiltered | Method::Momentum)
+        self.method().has_bandwidth()
+    }
+
+    /// The estimator crate's method.
+    pub fn method(self) -> estimator::Method {
+        match self {
+            Method::Static => estimator::Method::Static,
+            Method::Dynamic => estimator::Method::Dynamic,
+            Method::DynamicFiltered => estimator::Method::DynamicFiltered,
+            Method::Momentum => estimator::Method::Momentum,
+            Method::ArmOnly => estimator::Method::ArmOnly,
+            Method::Weighted => estimator::Method::Weighted,
+        }
     }
 
     /// A fresh estimator of this method for `model`, with the settings'
@@ -63,19 +65,9 @@ impl Method {
         settings: &EstimatorSettings<NV>,
     ) -> Result<Box<dyn ForceEstimator<NQ, NV, NU, NF>>, estimator::Error> {
         let model = model.with_resolution(settings.resolution)?;
-        Ok(match self {
-            Method::Static => Box::new(StaticEstimator::new(model)),
-            Method::Dynamic => Box::new(DynamicEstimator::new(model)),
-            Method::DynamicFiltered => Box::new(FilteredDynamicEstimator::new(model, settings.bandwidth)?),
-            Method::Momentum => Box::new(MomentumObserver::new(model, settings.bandwidth)?),
-            Method::ArmOnly => Box::new(DynamicEstimator::arm_only(model)),
-            Method::Weighted => {
-                let w = match settings.weights {
-                    Some(w) => w,
-                    None => default_weights(&model)?,
-                };
-                Box::new(DynamicEstimator::weighted(model, w)?)
-            }
+        Ok(match (self, settings.weights) {
+            (Method::Weighted, Some(w)) => Box::new(DynamicEstimator::weighted(model, w)?),
+            _ => Box::new(AnyEstimator::new(self.method(), model, settings.bandwidth)?),
         })
     }
 }
@@ -106,7 +98,7 @@ impl<const NV: usize> EstimatorSpec<NV> {
 pub struct EstimatorSettings<const NV: usize> {
     /// Bandwidth of the momentum observer and of the filtered dynamic estimate [Hz].
     pub bandwidth: f64,
-    /// Row weights of the weighted estimate; None: [`default_weights`].
+    /// Row weights of the weighted estimate; None: [`estimator::default_weights`].
     pub weights: Option<SVector<f64, NV>>,
     /// When an estimate resolves the force (every method).
     pub resolution: Resolution,
@@ -120,30 +112,6 @@ impl<const NV: usize> Default for EstimatorSettings<NV> {
     fn default() -> Self {
         Self { bandwidth: DEFAULT_BANDWIDTH, weights: None, resolution: Resolution::DEFAULT }
     }
-}
-
-/// Weights that put every row of J_EE^T f = tau in newtons: row i divided
-/// by the end effector's lever about speed i, |J_EE[:, i]| at the zero
-/// configuration (1 for a base translation, the distance to the EE for an
-/// angle), so w_i = 1 / |J_EE[:, i]|^2.
-pub fn default_weights<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    model: &Model<G, NQ, NV, NU, NF>,
-) -> Result<SVector<f64, NV>, estimator::Error> {
-    let j = estimator::compute_ee_jacobian(model, &mut Workspace::new(), &zero_configuration::<G, NQ, NV, NU, NF>())?;
-    Ok(SVector::from_fn(|i, _| {
-        let lever = j.column(i).norm();
-        if lever > 1e-9 {
-            1.0 / (lever * lever)
-        } else {
-            0.0
-        }
-    }))
 }
 
 /// Every coordinate zero, except a unit quaternion's scalar part: the
