@@ -75,7 +75,7 @@ def _rate(expr: ca.SX, mech: Mechanism) -> ca.SX:
 
 
 def _velocities(mech: Mechanism, body) -> tuple[ca.SX, ca.SX]:
-    return _rate(body.com, mech), body.omega
+    return body.velocity, body.omega
 
 
 def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
@@ -110,7 +110,7 @@ def derive(mech: Mechanism, gravity: ca.SX) -> Terms:
     # delivers -tau L'. A's columns are these powers per unit input, d/dv.
     columns = []
     for r in mech.rotors:
-        power = ca.dot(r.axis, _rate(r.position, mech))
+        power = ca.dot(r.axis, r.velocity)
         if r.torque is not None:
             power += ca.dot(r.torque, mech.base_omega)
         columns.append(r.scale * ca.gradient(power, v))
@@ -118,7 +118,7 @@ def derive(mech: Mechanism, gravity: ca.SX) -> Terms:
     A = ca.horzcat(*columns)
 
     x_EE = mech.ee_position
-    xd_EE = _rate(x_EE, mech)
+    xd_EE = mech.ee_velocity
     J_EE = ca.jacobian(xd_EE, v)
 
     M_kane, inertial_kane = _projected_newton_euler(mech, vd)

@@ -121,8 +121,9 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
         fn("actuators", [Q, PP], [("rotor_position", rotor_pos), ("rotor_axis", rotor_axis), ("tendon_length", tendon_len)]),
         # Forward dynamics pieces: M v' = h + J_EE^T f (Kane's form).
         fn("dynamics", [Q, V, U, PP], [("M", t.M_kane), ("h", h), ("x_EE", t.x_EE), ("xd_EE", t.xd_EE), ("J_EE", t.J_EE)]),
-        # The simulator's right-hand side: q' = N v, v' by Cholesky.
-        fn("forward_dynamics", [Q, V, U, ("f", f_ee), PP], [("qd", mech.qdot), ("vd", vd_forward)]),
+        # The simulator's right-hand side: q' = N v, v' by Cholesky, and the
+        # M it factorised (a linearly implicit integrator's W needs it).
+        fn("forward_dynamics", [Q, V, U, ("f", f_ee), PP], [("qd", mech.qdot), ("vd", vd_forward), ("M", t.M_kane)]),
         fn("ee_state", [Q, V, PP], [("x_EE", t.x_EE), ("xd_EE", t.xd_EE)]),
         # The paper's estimates: eq. 3 (static) and eq. 2 (dynamic, Kane's form).
         fn("static_estimate", [Q, U, PP], list(static)),

@@ -19,6 +19,13 @@ components. Coordinates and speeds (MODEL.md):
 
 No Euler angles anywhere: R is the quaternion's rotation matrix, so the
 model has no singularity on SO(3).
+
+Velocities are propagated link by link (v_point = v_origin + w x r, w the
+world-frame angular velocity) rather than differentiated from the
+positions: the same kinematics, but expressions the automatic
+differentiation of dynamics.py works through far faster (spatial4's
+kinetic energy: 563 instead of 782 instructions, its gradient 1,480
+instead of 3,530). `am verify` holds them to differences of the poses.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ class Body:
     mass: ca.SX
     com: ca.SX  # centre of mass in the world frame (dim)
     rotation: ca.SX  # body-to-world rotation (dim x dim)
+    velocity: ca.SX  # centre-of-mass velocity in the world frame (dim), linear in v
     omega: ca.SX  # body-frame angular velocity, linear in v (1 in the plane, 3 in space)
     inertia: ca.SX  # rotational inertia about the centre of mass, body frame (matching omega)
 
@@ -49,6 +57,7 @@ class Body:
 class Rotor:
     name: str
     position: ca.SX  # point of application in the world frame (dim)
+    velocity: ca.SX  # its velocity (dim), linear in v
     axis: ca.SX  # unit thrust direction in the world frame (dim)
     torque: ca.SX | None  # reaction torque on the base per newton of thrust, base frame (3); None in the plane
     scale: ca.SX  # thrust produced per unit commanded
@@ -80,6 +89,7 @@ class Mechanism:
     rotors: list[Rotor]
     tendons: list[Tendon]
     ee_position: ca.SX
+    ee_velocity: ca.SX  # world frame, linear in v
     force_axes: list[str]
 
     @property
@@ -192,15 +202,24 @@ def build(geometry: Geometry, p: ParameterVector, layout: Layout) -> Mechanism:
     N = ca.jacobian(qdot, v)
     d = g.dim
 
-    def planar_body(name, mass, com, rot, omega3, inertia3):
+    def planar_body(name, mass, com, rot, velocity, omega3, inertia3):
         if planar:
-            return Body(name, mass, com[0:2], rot[0:2, 0:2], omega3[2], inertia3[2, 2])
-        return Body(name, mass, com, rot, omega3, inertia3)
+            return Body(name, mass, com[0:2], rot[0:2, 0:2], velocity[0:2], omega3[2], inertia3[2, 2])
+        return Body(name, mass, com, rot, velocity, omega3, inertia3)
 
-    bodies = [planar_body("base", p.at(layout.base_mass), base_pos, base_rot, base_omega, layout.base_inertia.matrix(p))]
+    base_velocity = ca.vertcat(v[0], v[1], 0) if planar else v[0:3]
+    bodies = [planar_body("base", p.at(layout.base_mass), base_pos, base_rot, base_velocity, base_omega,
+                          layout.base_inertia.matrix(p))]
+
+    def carried(origin_velocity, omega_body, rot, r_body):
+        """Velocity of a point fixed r_body (body frame) from a point moving at origin_velocity."""
+        w_world = ca.vertcat(0, 0, omega_body[2]) if planar else ca.mtimes(rot, omega_body)
+        return origin_velocity + ca.cross(w_world, ca.mtimes(rot, r_body))
 
     down = ca.DM([0, -1, 0]) if planar else ca.DM([0, 0, -1])
-    joint = base_pos + ca.mtimes(base_rot, p.vec(layout.arm_mount))
+    mount = p.vec(layout.arm_mount)
+    joint = base_pos + ca.mtimes(base_rot, mount)
+    joint_velocity = carried(base_velocity, base_omega, base_rot, mount)
     rot, omega = base_rot, base_omega
     qi, vi = nbq, nbv
     spring = 0
@@ -221,24 +240,29 @@ def build(geometry: Geometry, p: ParameterVector, layout: Layout) -> Mechanism:
             rayleigh += 0.5 * p.at(lay["damping"][k]) * rate ** 2
             qi, vi = qi + 1, vi + 1
         com = joint + ca.mtimes(rot, p.vec(lay["com"]))
-        bodies.append(planar_body(f"link{i}", p.at(lay["mass"]), com, rot, omega, lay["inertia"].matrix(p)))
-        far = joint + ca.mtimes(rot, p.at(lay["length"]) * down)
-        far_ends.append((far, rot))
-        joint = far
+        com_velocity = carried(joint_velocity, omega, rot, p.vec(lay["com"]))
+        bodies.append(planar_body(f"link{i}", p.at(lay["mass"]), com, rot, com_velocity, omega, lay["inertia"].matrix(p)))
+        span = p.at(lay["length"]) * down
+        far = joint + ca.mtimes(rot, span)
+        far_velocity = carried(joint_velocity, omega, rot, span)
+        far_ends.append((far, far_velocity, rot, omega))
+        joint, joint_velocity = far, far_velocity
     for j, index in enumerate(layout.base_damping):
         rayleigh += 0.5 * p.at(index) * v[j] ** 2
 
-    ee_far, ee_rot = far_ends[g.ee_link]
+    ee_far, ee_far_velocity, ee_rot, ee_omega = far_ends[g.ee_link]
     ee_position = (ee_far + ca.mtimes(ee_rot, p.vec(layout.ee_offset)))[0:d]
+    ee_velocity = carried(ee_far_velocity, ee_omega, ee_rot, p.vec(layout.ee_offset))[0:d]
 
     rotors = []
     for r, lay in zip(g.rotors, layout.rotors):
         position = (base_pos + ca.mtimes(base_rot, p.vec(lay["position"])))[0:d]
+        velocity = carried(base_velocity, base_omega, base_rot, p.vec(lay["position"]))[0:d]
         axis = ca.mtimes(base_rot, ca.DM(r.axis))[0:d]
         torque = None
         if not planar and lay["reaction"] is not None:
             torque = r.spin * p.at(lay["reaction"]) * ca.DM(r.axis)
-        rotors.append(Rotor(r.name, position, axis, torque, p.at(lay["thrust_scale"])))
+        rotors.append(Rotor(r.name, position, velocity, axis, torque, p.at(lay["thrust_scale"])))
 
     # Index of each joint's first coordinate, for the tendon routing.
     first = [nbq + sum(len(l.joint.axes) for l in g.links[:j]) for j in range(g.n_links)]
@@ -254,5 +278,5 @@ def build(geometry: Geometry, p: ParameterVector, layout: Layout) -> Mechanism:
         base_coordinates=nbq, base_velocities=nbv, quaternion=quaternion, identity_n=planar,
         up=ca.DM([0, 1]) if planar else ca.DM([0, 0, 1]), base_omega=base_omega, bodies=bodies,
         spring_potential=spring, rayleigh=rayleigh, rotors=rotors, tendons=tendons,
-        ee_position=ee_position, force_axes=["fx", "fy"] if planar else ["fx", "fy", "fz"],
+        ee_position=ee_position, ee_velocity=ee_velocity, force_axes=["fx", "fy"] if planar else ["fx", "fy", "fz"],
     )

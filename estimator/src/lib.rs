@@ -62,8 +62,9 @@ pub use pinv::Estimate;
 pub use terms::{
     compute_beta, compute_configuration_rate_matrix, compute_coriolis, compute_coriolis_matrix, compute_damping_matrix,
     compute_dynamics, compute_ee_jacobian, compute_ee_position, compute_ee_state, compute_forward_dynamics,
-    compute_generalized_gravity, compute_gravity_potential, compute_input_matrix, compute_kinetic_energy,
-    compute_mass_matrix, compute_momentum, compute_spring_forces, compute_spring_potential, DynamicsTerms,
+    compute_forward_dynamics_with_mass, compute_generalized_gravity, compute_gravity_potential, compute_input_matrix,
+    compute_kinetic_energy, compute_mass_matrix, compute_momentum, compute_spring_forces, compute_spring_potential,
+    DynamicsTerms, ForwardDynamics,
 };
 pub use validate::QUATERNION_TOLERANCE;
 

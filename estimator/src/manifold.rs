@@ -103,6 +103,44 @@ pub fn difference<
     d
 }
 
+/// The speeds whose configuration rate is `dq` at q: the left inverse of
+/// N(q), so `tangent(q, N(q) v) == v`. A change dq of a unit quaternion
+/// maps to the body-frame rotation vector 2 vec(conj(quat) * dq).
+pub fn tangent<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    q: &SVector<f64, NQ>,
+    dq: &SVector<f64, NQ>,
+) -> SVector<f64, NV> {
+    let mut d = SVector::<f64, NV>::zeros();
+    match G::QUATERNION {
+        None => {
+            for i in 0..NQ.min(NV) {
+                d[i] = dq[i];
+            }
+        }
+        Some(iq) => {
+            for i in 0..iq {
+                d[i] = dq[i];
+            }
+            let conj = Vector4::new(q[iq], -q[iq + 1], -q[iq + 2], -q[iq + 3]);
+            let rate = Vector4::new(dq[iq], dq[iq + 1], dq[iq + 2], dq[iq + 3]);
+            let w = quaternion_multiply(&conj, &rate);
+            for k in 0..3 {
+                d[iq + k] = 2.0 * w[k + 1];
+            }
+            for i in (iq + 4)..NQ {
+                d[i - 1] = dq[i];
+            }
+        }
+    }
+    d
+}
+
 /// Hamilton product a * b of quaternions (w, x, y, z).
 pub fn quaternion_multiply(a: &Vector4<f64>, b: &Vector4<f64>) -> Vector4<f64> {
     Vector4::new(

@@ -177,7 +177,7 @@ pub const SIGNATURES: [Signature; FUNCTION_COUNT] = [
     Signature {
         name: "forward_dynamics",
         inputs: &[Q, V, U, ("f", Size::Nf, Size::One), P],
-        outputs: &[("qd", Size::Nq, Size::One), ("vd", NV_VECTOR, Size::One)],
+        outputs: &[("qd", Size::Nq, Size::One), ("vd", NV_VECTOR, Size::One), ("M", Size::Nv, Size::Nv)],
     },
     Signature {
         name: "ee_state",

@@ -238,17 +238,49 @@ pub fn compute_forward_dynamics<
     u: &SVector<f64, NU>,
     f: &SVector<f64, NF>,
 ) -> Result<(SVector<f64, NQ>, SVector<f64, NV>), Error> {
+    compute_forward_dynamics_with_mass(model, ws, q, v, u, f).map(|r| (r.qd, r.vd))
+}
+
+/// What [`compute_forward_dynamics_with_mass`] returns.
+#[derive(Clone, Copy, Debug)]
+pub struct ForwardDynamics<const NQ: usize, const NV: usize> {
+    /// q' = N(q) v (dim NQ).
+    pub qd: SVector<f64, NQ>,
+    /// v' (dim NV).
+    pub vd: SVector<f64, NV>,
+    /// M(q) (NV x NV), the matrix the generated code factorised for v'.
+    pub mass: SMatrix<f64, NV, NV>,
+}
+
+/// [`compute_forward_dynamics`] and the mass matrix M(q) it factorised
+/// (dim NV x NV): what a linearly implicit integrator needs per step, from
+/// one generated call.
+pub fn compute_forward_dynamics_with_mass<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    ws: &mut Workspace<G, NQ, NV, NU, NF>,
+    q: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
+    u: &SVector<f64, NU>,
+    f: &SVector<f64, NF>,
+) -> Result<ForwardDynamics<NQ, NV>, Error> {
     let q = validate::state::<G, NQ, NV, NU, NF>(q, v, u)?;
     validate::finite("f", f.as_slice())?;
-    let (mut qd, mut vd) = (SVector::<f64, NQ>::zeros(), SVector::<f64, NV>::zeros());
+    let (mut qd, mut vd, mut m) =
+        (SVector::<f64, NQ>::zeros(), SVector::<f64, NV>::zeros(), SMatrix::<f64, NV, NV>::zeros());
     ws.call(
         FunctionId::ForwardDynamics,
         [q.as_slice(), v.as_slice(), u.as_slice(), f.as_slice(), model.params().as_slice()],
-        [qd.as_mut_slice(), vd.as_mut_slice()],
+        [qd.as_mut_slice(), vd.as_mut_slice(), m.as_mut_slice()],
     )?;
     validate::result("forward_dynamics", vd.as_slice())?;
     validate::result("forward_dynamics", qd.as_slice())?;
-    Ok((qd, vd))
+    Ok(ForwardDynamics { qd, vd, mass: m })
 }
 
 /// End-effector position x_EE [m] and velocity x_EE' = J_EE v [m/s] (dim NF each).
