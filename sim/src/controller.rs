@@ -15,12 +15,15 @@ use estimator::{GeneratedModel, InputKind, Model, Parameters, Workspace};
 use serde::Deserialize;
 
 use crate::lqr::{lqr, LqrError};
+use crate::spatial_controller::{SpatialCascade, SpatialSettings};
 
 /// A scenario's controller settings, by base kind.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ControllerSettings {
     /// The paper's planar cascade.
     Planar(PlanarSettings),
+    /// The cascade lifted to 3-D.
+    Spatial(SpatialSettings),
 }
 
 impl ControllerSettings {
@@ -37,19 +40,26 @@ impl ControllerSettings {
     ) -> Result<Self, (String, String)> {
         match G::STRUCTURE.base {
             BaseKind::Planar => {
-                let settings: PlanarSettings = match table {
-                    Some(t) => toml::Value::Table(t.clone())
-                        .try_into()
-                        .map_err(|e: toml::de::Error| (String::new(), e.message().to_string()))?,
-                    None => PlanarSettings::default(),
-                };
+                let settings: PlanarSettings = settings_from(table)?;
                 settings.check()?;
                 Ok(ControllerSettings::Planar(settings))
             }
             BaseKind::Spatial => {
-                Err((String::new(), format!("{} has a spatial base: no controller for it yet", G::NAME)))
+                let settings: SpatialSettings = settings_from(table)?;
+                settings.check()?;
+                Ok(ControllerSettings::Spatial(settings))
             }
         }
+    }
+}
+
+/// A settings struct from a TOML table, defaults for what it leaves out.
+fn settings_from<T: serde::de::DeserializeOwned + Default>(table: Option<&toml::Table>) -> Result<T, (String, String)> {
+    match table {
+        Some(t) => toml::Value::Table(t.clone())
+            .try_into()
+            .map_err(|e: toml::de::Error| (String::new(), e.message().to_string())),
+        None => Ok(T::default()),
     }
 }
 
@@ -306,22 +316,29 @@ pub enum Controller<
 > {
     /// The paper's planar cascade.
     Planar(Box<PlanarCascade<G, NQ, NV, NU, NF>>),
+    /// The 3-D cascade.
+    Spatial(Box<SpatialCascade<G, NQ, NV, NU, NF>>),
 }
 
 impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
     Controller<G, NQ, NV, NU, NF>
 {
-    /// The controller for `settings`; `tensions`: the tendon inputs'
-    /// values (thrust entries ignored); `rate`: control rate [Hz].
+    /// The controller for `settings`; `q0`: the starting configuration
+    /// (gains); `tensions`: the tendon inputs' values (thrust entries
+    /// ignored); `rate`: control rate [Hz].
     pub fn new(
         model: Model<G, NQ, NV, NU, NF>,
         settings: &ControllerSettings,
+        q0: &SVector<f64, NQ>,
         tensions: SVector<f64, NU>,
         rate: f64,
     ) -> Result<Self, ControllerError> {
         match settings {
             ControllerSettings::Planar(s) => {
                 Ok(Controller::Planar(Box::new(PlanarCascade::new(model, s.clone(), tensions, rate)?)))
+            }
+            ControllerSettings::Spatial(s) => {
+                Ok(Controller::Spatial(Box::new(SpatialCascade::new(model, s.clone(), q0, tensions, rate)?)))
             }
         }
     }
@@ -333,10 +350,11 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         q: &SVector<f64, NQ>,
         v: &SVector<f64, NV>,
         reference: &SVector<f64, NF>,
-        _yaw: f64,
+        yaw: f64,
     ) -> Result<SVector<f64, NU>, ControllerError> {
         match self {
             Controller::Planar(c) => c.update(q, v, reference),
+            Controller::Spatial(c) => c.update(q, v, reference, yaw),
         }
     }
 }

@@ -16,7 +16,8 @@ use crate::methods::EstimatorSettings;
 use crate::params::Overrides;
 
 /// Scenarios shipped with the tool, by name (`am sim wall`).
-pub const BUILTIN: &[(&str, &str)] = &[("wall", include_str!("../../scenarios/wall.toml"))];
+pub const BUILTIN: &[(&str, &str)] =
+    &[("wall", include_str!("../../scenarios/wall.toml")), ("wall3d", include_str!("../../scenarios/wall3d.toml"))];
 
 /// The longest run a scenario may ask for, in control steps: the log keeps
 /// every sample in memory (about 1 kB each for a spatial model with every

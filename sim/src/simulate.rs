@@ -126,8 +126,9 @@ pub fn simulate_with<
     let started = Instant::now();
     // The controller and the estimators know the nominal model; the plant is the truth.
     let model = scenario.model;
-    let mut controller = Controller::new(model, &scenario.controller, scenario.tensions, scenario.control_rate)
-        .map_err(SimError::Controller)?;
+    let mut controller =
+        Controller::new(model, &scenario.controller, &scenario.q0, scenario.tensions, scenario.control_rate)
+            .map_err(SimError::Controller)?;
     let mut plant = Plant::new(&scenario.truth, &scenario.walls);
     let mut integrator = Integrator::new(integration);
     let specs = estimators;

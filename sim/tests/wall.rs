@@ -288,7 +288,7 @@ fn the_pitch_gains_are_the_closed_form_lqr_of_the_hanging_manipulators_inertia()
     let (m_b, r_b, m, l) = (0.5, 0.1, 0.01, 0.1);
     let inertia = m_b * (2.0 * r_b) * (2.0 * r_b) / 12.0
         + (0..4).map(|i| m * l * l / 12.0 + m * (l * (i as f64 + 0.5)).powi(2)).sum::<f64>();
-    let sim::controller::ControllerSettings::Planar(settings) = &sc.controller;
+    let sim::controller::ControllerSettings::Planar(settings) = &sc.controller else { panic!("wall is planar") };
     let ([q1, q2], r) = (settings.pitch_q, settings.pitch_r);
     let k1 = (q1 / r).sqrt();
     let expected = [k1, (q2 / r + 2.0 * inertia * k1).sqrt()];
