@@ -1,62 +1,102 @@
-//! Real-time factor of the paper's study: the 10 s `wall` scenario at
-//! 1 kHz with every estimator, logging (CSV into memory) included, figure
-//! excluded. `cargo bench -p sim --bench wall` prints criterion's figures,
-//! then the real-time factor from the median and the best of repeated runs,
-//! for the simulator's Dormand-Prince 5(4) and, as the comparison that
-//! chose it, Radau IIA 5 (implicit) from the same crate.
+//! Real-time factor of the wall studies: 10 s of simulated time at 1 kHz
+//! with every estimator attached and the log kept in memory (CSV into a
+//! buffer), figures excluded. `cargo bench -p sim --bench wall` runs, in
+//! one process and interleaved (so machine load hits both alike), the
+//! default integrator (Rosenbrock-W) and the reference it replaced
+//! (Dormand-Prince 5(4)) on planar4's `wall` and spatial4's `wall3d`, and
+//! prints medians, the real-time factors and their ratio, with the
+//! simulation alone and with the CSV log.
+//!
+//! A harness, not criterion: one spatial reference run takes over a
+//! second, and what matters is the ratio of two integrators run side by
+//! side.
 
 use std::hint::black_box;
 use std::time::Instant;
 
-use criterion::Criterion;
 use estimator::planar4::Planar4;
-use sim::integrate::{Method, Settings};
+use estimator::spatial4::Spatial4;
+use estimator::GeneratedModel;
+use sim::integrate::Settings;
 use sim::methods::EstimatorSpec;
 use sim::scenario::{self, Scenario, Source};
 
-const REPEATS: usize = 15;
-
-type Wall = Scenario<Planar4, 7, 7, 4, 2>;
-
-fn run_once(sc: &Wall, settings: Settings) -> usize {
-    let run = sim::simulate::simulate_with(sc, &EstimatorSpec::all(sc.estimators), settings, |_| {})
-        .expect("the wall scenario runs");
-    let mut log = Vec::with_capacity(10 << 20);
-    sim::log::write_csv::<Planar4, 7, 7, 4, 2>(&run, &mut log).expect("CSV into memory");
-    log.len()
+/// Timings of one integrator on one scenario [s].
+#[derive(Default)]
+struct Timings {
+    simulate: Vec<f64>,
+    with_log: Vec<f64>,
+    steps: usize,
 }
 
-fn report(name: &str, sc: &Wall, settings: Settings, repeats: usize) {
-    let mut seconds: Vec<f64> = (0..repeats)
-        .map(|_| {
-            let start = Instant::now();
-            black_box(run_once(sc, settings));
-            start.elapsed().as_secs_f64()
-        })
-        .collect();
-    seconds.sort_by(f64::total_cmp);
-    let (median, best) = (seconds[repeats / 2], seconds[0]);
+fn median(x: &mut [f64]) -> f64 {
+    x.sort_by(f64::total_cmp);
+    x[x.len() / 2]
+}
+
+/// One run, timed without and with the CSV log.
+fn time_once<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    sc: &Scenario<G, NQ, NV, NU, NF>,
+    settings: Settings,
+    timings: &mut Timings,
+) {
+    let start = Instant::now();
+    let run = sim::simulate::simulate_with(sc, &EstimatorSpec::all(sc.estimators), settings, |_| {})
+        .expect("the scenario runs");
+    let simulated = start.elapsed().as_secs_f64();
+    let mut log = Vec::with_capacity(32 << 20);
+    sim::log::write_csv::<G, NQ, NV, NU, NF>(&run, &mut log).expect("CSV into memory");
+    black_box(log.len());
+    timings.simulate.push(simulated);
+    timings.with_log.push(start.elapsed().as_secs_f64());
+    timings.steps = run.stats.steps;
+}
+
+fn bench<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    name: &str,
+    rounds: usize,
+) {
+    let source = Source::load(name).unwrap();
+    let sc = scenario::check::<G, NQ, NV, NU, NF>(&source, source.parse().unwrap(), &Default::default()).unwrap();
+    let (mut fast, mut reference) = (Timings::default(), Timings::default());
+    for _ in 0..rounds {
+        time_once(&sc, Settings::SIMULATION, &mut fast);
+        time_once(&sc, Settings::REFERENCE, &mut reference);
+    }
+    let row = |label: &str, t: &mut Timings| {
+        let (s, l) = (median(&mut t.simulate), median(&mut t.with_log));
+        println!(
+            "{name:<7} {:<9} {label:<22} {:>7} {:>9.1} {:>7.0}x {:>9.1} {:>7.0}x",
+            G::NAME,
+            t.steps,
+            s * 1e3,
+            sc.duration / s,
+            l * 1e3,
+            sc.duration / l
+        );
+        (s, l)
+    };
+    let (fs, fl) = row("Rosenbrock-W (default)", &mut fast);
+    let (rs, rl) = row("Dormand-Prince 5(4)", &mut reference);
     println!(
-        "{name}: wall scenario, {} s simulated: median {:.1} ms ({:.0}x real time), best {:.1} ms ({:.0}x), over {repeats} runs",
-        sc.duration,
-        median * 1e3,
-        sc.duration / median,
-        best * 1e3,
-        sc.duration / best
+        "{name:<7} {:<9} {:<22} {:>7} {:>9} {:>7.1}x {:>9} {:>7.1}x",
+        G::NAME,
+        "speed-up",
+        "",
+        "",
+        rs / fs,
+        "",
+        rl / fl
     );
 }
 
 fn main() {
-    let source = Source::load("wall").unwrap();
-    let sc = scenario::check::<Planar4, 7, 7, 4, 2>(&source, source.parse().unwrap(), &Default::default()).unwrap();
-    let radau = Settings { method: Method::Radau5, ..Settings::SIMULATION };
-    let mut crit = Criterion::default().sample_size(10).configure_from_args();
-    crit.bench_function("planar4_wall_10s_simulate_and_log", |b| {
-        b.iter(|| black_box(run_once(&sc, Settings::SIMULATION)))
-    });
-    crit.bench_function("planar4_wall_10s_simulate_and_log_radau5", |b| b.iter(|| black_box(run_once(&sc, radau))));
-    crit.final_summary();
-    println!();
-    report("Dormand-Prince 5(4)", &sc, Settings::SIMULATION, REPEATS);
-    report("Radau IIA 5", &sc, radau, 5);
+    // `cargo bench` passes --bench; a filter argument is ignored.
+    println!("median of interleaved runs; {} s simulated, every estimator, 1 kHz log", 10);
+    println!(
+        "{:<7} {:<9} {:<22} {:>7} {:>9} {:>8} {:>9} {:>8}",
+        "scenario", "model", "integrator", "steps", "sim ms", "x real", "+CSV ms", "x real"
+    );
+    bench::<Planar4, 7, 7, 4, 2>("wall", 11);
+    bench::<Spatial4, 15, 14, 8, 3>("wall3d", 5);
 }

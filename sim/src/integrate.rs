@@ -21,6 +21,7 @@ use differential_equations::solout::Solout;
 use estimator::GeneratedModel;
 
 use crate::plant::{Plant, PlantState};
+use crate::rosenbrock::RosenbrockW;
 
 /// Integration method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,6 +33,9 @@ pub enum Method {
     /// Radau IIA of order 5, implicit: kept for the benchmark that shows
     /// it slower than Dormand-Prince 5(4) on the wall scenario.
     Radau5,
+    /// The linearly implicit Rosenbrock-W method ROS34PW2 with the stiff
+    /// part of the Jacobian (`rosenbrock.rs`).
+    RosenbrockW,
 }
 
 /// Method and tolerances of an [`Integrator`].
@@ -45,13 +49,23 @@ pub struct Settings {
 }
 
 impl Settings {
-    /// The simulator's default: Dormand-Prince 5(4) with rtol 1e-6,
-    /// atol 1e-8 (positions in m and rad, rates per s). Tighter than
-    /// ode45's defaults (1e-3, 1e-6), because the finite-difference dynamic
-    /// estimate differentiates the simulated velocities. The arm's stiffness
-    /// bounds the step anyway: on the wall scenario 1e-9 / 1e-10 changed no
+    /// The simulator's default: the Rosenbrock-W method ROS34PW2 with the
+    /// stiff part of the Jacobian (`rosenbrock.rs`), rtol 1e-4, atol 1e-6
+    /// (positions in m and rad, rates per s). Its steps are not bounded by
+    /// the arm's stiff modes, so the control rate's restarts (one step per
+    /// 1 ms) bound them on the wall scenario; against [`Settings::REFERENCE`]
+    /// the true force and every estimate agree to 5e-5 N outside the
+    /// impact (`tests/integrators.rs`).
+    pub const SIMULATION: Settings =
+        Settings { method: Method::RosenbrockW, rtol: 1e-4, atol: 1e-6, h_max: f64::INFINITY };
+
+    /// The reference: Dormand-Prince 5(4), explicit and Jacobian-free, with
+    /// rtol 1e-6, atol 1e-8. Tighter than ode45's defaults (1e-3, 1e-6),
+    /// because the finite-difference dynamic estimate differentiates the
+    /// simulated velocities; the arm's stiffness bounds its step anyway
+    /// (about 0.23 ms on the wall scenario): 1e-9 / 1e-10 changed no
     /// reported figure beyond its third digit and took 43 % more steps.
-    pub const SIMULATION: Settings = Settings { method: Method::Dopri5, rtol: 1e-6, atol: 1e-8, h_max: f64::INFINITY };
+    pub const REFERENCE: Settings = Settings { method: Method::Dopri5, rtol: 1e-6, atol: 1e-8, h_max: f64::INFINITY };
 }
 
 /// Work counts accumulated over all intervals.
@@ -98,6 +112,8 @@ pub struct Integrator {
     /// Last accepted step, the next solve's first try (0: let the solver choose).
     h_next: Cell<f64>,
     pub stats: Stats,
+    /// The linearly implicit method's own state, when it is the method.
+    ros2: Option<RosenbrockW>,
 }
 
 /// Output hook: keeps the last point and stops at the first crossing of the
@@ -176,7 +192,8 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
 
 impl Integrator {
     pub fn new(settings: Settings) -> Self {
-        Self { settings, h_next: Cell::new(0.0), stats: Stats::default() }
+        let ros2 = (settings.method == Method::RosenbrockW).then(|| RosenbrockW::new(settings.rtol, settings.atol));
+        Self { settings, h_next: Cell::new(0.0), stats: Stats::default(), ros2 }
     }
 
     /// Integrates `plant` from (t0, y0) to t1, restarting at every contact
@@ -194,6 +211,11 @@ impl Integrator {
         t1: f64,
         y0: &PlantState<NQ, NV>,
     ) -> Result<PlantState<NQ, NV>, IntegrationError> {
+        if let Some(ros2) = &mut self.ros2 {
+            let y = ros2.advance(plant, t0, t1, y0);
+            self.stats = ros2.stats;
+            return y;
+        }
         let (mut t, mut y) = (t0, *y0);
         let mut events = 0;
         while t < t1 {
@@ -246,6 +268,7 @@ impl Integrator {
                 watch,
                 ExplicitRungeKutta::dop853().rtol(s.rtol).atol(s.atol).h0(h0).h_max(s.h_max),
             ),
+            Method::RosenbrockW => unreachable!("the Rosenbrock-W method integrates in `advance`"),
             Method::Radau5 => run(
                 plant,
                 t0,

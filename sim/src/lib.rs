@@ -1,6 +1,7 @@
 //! The `am` tool's library: model checks, term export, simulation and
 //! offline estimation for every generated aerial-manipulator model.
 
+pub mod allocation;
 pub mod atomic;
 pub mod contact;
 pub mod controller;
@@ -16,8 +17,10 @@ pub mod plant;
 pub mod plot;
 pub mod primitives;
 pub mod replay;
+pub mod rosenbrock;
 pub mod scenario;
 pub mod simulate;
+pub mod spatial_controller;
 pub mod study;
 pub mod study_report;
 pub mod summary;

@@ -54,7 +54,10 @@ pub fn header<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
     h
 }
 
-/// Writes the whole run as CSV.
+/// Writes the whole run as CSV. Every field is a number and every column
+/// name an identifier, so nothing needs quoting: the rows go straight to a
+/// buffered writer, at about half the cost of the csv crate's per-field
+/// checks (measured in `cargo bench -p sim --bench wall`).
 pub fn write_csv<
     G: GeneratedModel<NQ, NV, NU, NF>,
     const NQ: usize,
@@ -64,11 +67,12 @@ pub fn write_csv<
 >(
     run: &Run<NQ, NV, NU, NF>,
     out: impl Write,
-) -> Result<(), csv::Error> {
-    let mut w = csv::Writer::from_writer(out);
-    w.write_record(header::<G, NQ, NV, NU, NF>(run))?;
+) -> std::io::Result<()> {
+    let mut w = std::io::BufWriter::with_capacity(1 << 16, out);
+    writeln!(w, "{}", header::<G, NQ, NV, NU, NF>(run).join(","))?;
     let mut row: Vec<f64> = Vec::new();
     let mut field = ryu::Buffer::new();
+    let mut line: Vec<u8> = Vec::with_capacity(4096);
     for (k, s) in run.samples.iter().enumerate() {
         row.clear();
         row.push(s.t);
@@ -92,13 +96,17 @@ pub fn write_csv<
         row.extend(
             run.estimates.iter().map(|column| column[k].map_or(f64::NAN, |e| f64::from(u8::from(e.resolved())))),
         );
-        for v in &row {
-            w.write_field(format_f64(&mut field, *v))?;
+        line.clear();
+        for (i, v) in row.iter().enumerate() {
+            if i > 0 {
+                line.push(b',');
+            }
+            line.extend_from_slice(format_f64(&mut field, *v).as_bytes());
         }
-        w.write_record(std::iter::empty::<&[u8]>())?;
+        line.push(b'\n');
+        w.write_all(&line)?;
     }
-    w.flush()?;
-    Ok(())
+    w.flush()
 }
 
 /// Shortest representation that reads back to the same value (ryu); NaN and

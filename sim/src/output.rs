@@ -31,7 +31,7 @@ pub fn write_all<
     let csv_path = stem.with_extension("csv");
     atomic::publish(&csv_path, |tmp| {
         let file = fs::File::create(tmp)?;
-        log::write_csv::<G, NQ, NV, NU, NF>(run, io::BufWriter::new(file)).map_err(io::Error::other)
+        log::write_csv::<G, NQ, NV, NU, NF>(run, file)
     })
     .map_err(|e: io::Error| format!("{}: {e}", csv_path.display()))?;
 
@@ -41,7 +41,7 @@ pub fn write_all<
     } else {
         format!("{}: {}", scenario.name, scenario.description)
     };
-    let figure = plot::Figure::from_run(&title, [axes[0].clone(), axes[NF - 1].clone()], run, &scenario.walls);
+    let figure = plot::Figure::from_run(&title, axes, run, &scenario.walls);
     plot::write(&figure, &stem)?;
 
     let json_path = out.join(format!("{}_summary.json", scenario.name));

@@ -19,8 +19,8 @@ use std::cell::{Cell, RefCell};
 
 use differential_equations::ode::ODE;
 use differential_equations::traits::State;
-use estimator::nalgebra::SVector;
-use estimator::{Error, GeneratedModel, Model, Workspace};
+use estimator::nalgebra::{SMatrix, SVector};
+use estimator::{Error, GeneratedModel, Model, Parameters, Workspace};
 
 use crate::contact::Wall;
 
@@ -92,6 +92,21 @@ impl<const NQ: usize, const NV: usize> State<f64> for PlantState<NQ, NV> {
     }
 }
 
+/// The stiff, linear part of the dynamics at one state, for a linearly
+/// implicit integrator: v' = M^-1 (... - D v - K dtheta ...) with dtheta the
+/// configuration change in speed coordinates.
+#[derive(Clone, Copy, Debug)]
+pub struct Linearization<const NQ: usize, const NV: usize> {
+    /// M(q).
+    pub mass: SMatrix<f64, NV, NV>,
+    /// The damping matrix plus the contact's damping (and friction's slope).
+    pub damping: SMatrix<f64, NV, NV>,
+    /// The joint springs plus the contact's stiffness.
+    pub stiffness: SMatrix<f64, NV, NV>,
+    /// N(q): q' = N v.
+    pub rate_map: SMatrix<f64, NQ, NV>,
+}
+
 /// End-effector kinematics and contact at one state.
 #[derive(Clone, Copy, Debug)]
 pub struct EeState<const NF: usize> {
@@ -161,6 +176,8 @@ pub struct Plant<
     pub switches: Vec<(f64, usize, bool)>,
     /// First error raised inside `diff`, which cannot return one.
     error: Cell<Option<Error>>,
+    /// The damping matrix and the joint stiffness, constant for a model.
+    constant: Cell<Option<(SMatrix<f64, NV, NV>, SMatrix<f64, NV, NV>)>>,
 }
 
 impl<'a, G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
@@ -176,6 +193,7 @@ impl<'a, G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, co
             contact: vec![false; walls.len()],
             switches: Vec::new(),
             error: Cell::new(None),
+            constant: Cell::new(None),
         }
     }
 
@@ -258,6 +276,64 @@ impl<'a, G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, co
             }
         }
         Ok(EeState { position, velocity, force })
+    }
+
+    /// The damping matrix D and the joint stiffness (constant for a model).
+    fn constant_terms(&self) -> Result<(SMatrix<f64, NV, NV>, SMatrix<f64, NV, NV>), Error> {
+        if let Some(terms) = self.constant.get() {
+            return Ok(terms);
+        }
+        let damping = estimator::compute_damping_matrix(self.model, &mut self.ws.borrow_mut())?;
+        let p = self.model.params().as_slice();
+        let mut stiffness = SMatrix::<f64, NV, NV>::zeros();
+        for link in G::STRUCTURE.links {
+            for axis in link.axes {
+                stiffness[(axis.velocity, axis.velocity)] += p[axis.stiffness];
+            }
+        }
+        self.constant.set(Some((damping, stiffness)));
+        Ok((damping, stiffness))
+    }
+
+    /// The right-hand side at (t, y) and the stiff part of the Jacobian
+    /// there: M (from the same generated call), the damping and the
+    /// stiffness of the joints and of every wall in contact.
+    pub fn rates_and_linearization(
+        &self,
+        t: f64,
+        y: &PlantState<NQ, NV>,
+    ) -> Result<(PlantState<NQ, NV>, Linearization<NQ, NV>), Error> {
+        let (mut damping, mut stiffness) = self.constant_terms()?;
+        let ws = &mut self.ws.borrow_mut();
+        let mut force = self.external_force;
+        let in_contact = self.contact.iter().any(|&c| c);
+        let mut contact = None;
+        if in_contact {
+            let (x, xd) = estimator::compute_ee_state(self.model, ws, &y.q, &y.v)?;
+            for (wall, _) in self.walls.iter().zip(&self.contact).filter(|(_, &c)| c) {
+                force += wall.force_in_contact(&x, &xd);
+            }
+            contact = Some((x, xd));
+        }
+        let estimator::ForwardDynamics { qd, vd, mass } =
+            estimator::compute_forward_dynamics_with_mass(self.model, ws, &y.q, &y.v, &self.input.at(t), &force)?;
+        let rate_map = estimator::compute_configuration_rate_matrix(self.model, ws, &y.q)?;
+        if let Some((x, xd)) = contact {
+            let j = estimator::compute_ee_jacobian(self.model, ws, &y.q)?;
+            for (wall, _) in self.walls.iter().zip(&self.contact).filter(|(_, &c)| c) {
+                let jn = j.transpose() * wall.normal;
+                damping += jn * jn.transpose() * wall.damping;
+                stiffness += jn * jn.transpose() * wall.stiffness;
+                if wall.friction > 0.0 {
+                    let normal_force = wall.force_in_contact(&x, &xd).dot(&wall.normal);
+                    let sliding = xd - wall.normal * wall.normal.dot(&xd);
+                    let speed = (sliding.norm_squared() + crate::contact::FRICTION_SPEED.powi(2)).sqrt();
+                    let tangential = SMatrix::<f64, NF, NF>::identity() - wall.normal * wall.normal.transpose();
+                    damping += j.transpose() * tangential * j * (wall.friction * normal_force / speed);
+                }
+            }
+        }
+        Ok((PlantState { q: qd, v: vd }, Linearization { mass, damping, stiffness, rate_map }))
     }
 
     /// The state's rate at time t in the frozen mode: the right-hand side.
