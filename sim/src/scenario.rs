@@ -415,8 +415,11 @@ pub fn check<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize
         Some((key, v)) => c.nonnegative_vector::<NV>(&key, v, &speeds)?,
         None => SVector::zeros(),
     };
-    let controller = ControllerSettings::from_table::<G, NQ, NV, NU, NF>(file.controller.as_ref())
-        .map_err(|(key, problem)| c.err(&format!("controller.{key}"), problem))?;
+    let controller =
+        ControllerSettings::from_table::<G, NQ, NV, NU, NF>(file.controller.as_ref()).map_err(|(key, problem)| {
+            let key = if key.is_empty() { "controller".to_string() } else { format!("controller.{key}") };
+            c.err(&key, problem)
+        })?;
 
     let mut params = G::Params::default();
     for (name, &value) in &file.params {

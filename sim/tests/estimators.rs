@@ -51,9 +51,11 @@ fn momentum_observer_beats_the_dynamic_estimate_under_realistic_noise() {
                     .iter()
                     .find(|r| r.case.seed == seed && r.method == method && r.bandwidth == Some(b))
                     .and_then(|r| r.time_to_90)
-                    .unwrap_or(f64::INFINITY)
             };
-            let (observer, filtered) = (t("momentum"), t("dynamic-filtered"));
+            // The observer must get there; a filter that never does is
+            // beaten by any time.
+            let observer = t("momentum").unwrap_or_else(|| panic!("{b} Hz, seed {seed}: momentum never reaches 90 %"));
+            let filtered = t("dynamic-filtered").unwrap_or(f64::INFINITY);
             assert!(observer <= filtered + 1e-9, "{b} Hz, seed {seed}: momentum {observer} s, filtered {filtered} s");
         }
     }
