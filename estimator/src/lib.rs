@@ -27,6 +27,32 @@
 //! println!("f = {:?} N, sigma_min(J_EE^T) = {}", estimate.force, estimate.sigma_min());
 //! # Ok::<(), estimator::Error>(())
 //! ```
+//!
+//! A spatial model, sample by sample (the README's example): hovering at
+//! rest with exactly the weight in thrust, the observer reads no force.
+//!
+//! ```
+//! use estimator::spatial4::{Model, MomentumObserver};
+//! use nalgebra::SVector;
+//!
+//! let model = Model::with_defaults();
+//! let mut observer = MomentumObserver::new(model, 10.0)?; // bandwidth [Hz]
+//! let mut q = SVector::<f64, 15>::zeros(); // x y z, qw qx qy qz, joint angles
+//! q[2] = 1.0;
+//! q[3] = 1.0;
+//! let v = SVector::<f64, 14>::zeros();
+//! let mut u = SVector::<f64, 8>::zeros(); // four thrusts, four tensions
+//! for i in 0..4 {
+//!     u[i] = (0.5 + 4.0 * 0.01) * 9.81 / 4.0;
+//! }
+//! for k in 0..100 {
+//!     let t = k as f64 * 1e-3;
+//!     if let Some(e) = observer.update(t, &q, &v, &u)? {
+//!         assert!(e.force.norm() < 1e-9 && e.resolved() && e.sigma_min() >= 1.0);
+//!     }
+//! }
+//! # Ok::<(), estimator::Error>(())
+//! ```
 #![cfg_attr(not(feature = "std"), no_std)]
 #![deny(missing_docs)]
 

@@ -103,29 +103,41 @@ impl Default for PlanarSettings {
 impl PlanarSettings {
     /// (key, problem) of the first invalid setting.
     pub fn check(&self) -> Result<(), (String, String)> {
-        let positive = [
-            ("lateral_kp", self.lateral_kp),
-            ("lateral_kd", self.lateral_kd),
-            ("pitch_r", self.pitch_r),
-            ("altitude_r", self.altitude_r),
-        ];
-        for (key, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err((key.into(), format!("must be finite and positive, got {v}")));
-            }
-        }
-        if !(self.pitch_limit_deg > 0.0 && self.pitch_limit_deg < 90.0) {
-            return Err(("pitch_limit_deg".into(), format!("must lie in (0, 90), got {}", self.pitch_limit_deg)));
-        }
-        for (key, w) in
-            self.pitch_q.iter().map(|w| ("pitch_q", *w)).chain(self.altitude_q.iter().map(|w| ("altitude_q", *w)))
-        {
-            if !(w.is_finite() && w >= 0.0) {
-                return Err((key.into(), format!("weights must be finite and non-negative, got {w}")));
-            }
-        }
-        Ok(())
+        check_settings(
+            &[
+                ("lateral_kp", self.lateral_kp),
+                ("lateral_kd", self.lateral_kd),
+                ("pitch_r", self.pitch_r),
+                ("altitude_r", self.altitude_r),
+            ],
+            ("pitch_limit_deg", self.pitch_limit_deg),
+            &[("pitch_q", &self.pitch_q[..]), ("altitude_q", &self.altitude_q[..])],
+        )
     }
+}
+
+/// The checks every cascade's settings share: gains and input weights
+/// finite and positive, the angle limit in (0, 90) degrees, state weights
+/// finite and non-negative. (key, problem) of the first that fails.
+pub(crate) fn check_settings(
+    positive: &[(&str, f64)],
+    (limit_key, limit): (&str, f64),
+    weights: &[(&str, &[f64])],
+) -> Result<(), (String, String)> {
+    for &(key, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return Err((key.into(), format!("must be finite and positive, got {v}")));
+        }
+    }
+    if !(limit > 0.0 && limit < 90.0) {
+        return Err((limit_key.into(), format!("must lie in (0, 90), got {limit}")));
+    }
+    for &(key, values) in weights {
+        if let Some(w) = values.iter().find(|w| !(w.is_finite() && **w >= 0.0)) {
+            return Err((key.into(), format!("weights must be finite and non-negative, got {w}")));
+        }
+    }
+    Ok(())
 }
 
 /// Why a controller cannot be built for a model.

@@ -1,8 +1,11 @@
 //! Adaptive integration of a [`Plant`] over one interval with contact
 //! events located on the penetration depth.
 //!
-//! Runge-Kutta from the `differential-equations` crate (Dormand-Prince 5(4),
-//! as the paper's ode45, or 8(5,3) for conservation tests). Each call
+//! The default is the linearly implicit Rosenbrock-W method of
+//! `rosenbrock.rs`, which integrates and locates events itself. The
+//! explicit reference is Runge-Kutta from the `differential-equations`
+//! crate (Dormand-Prince 5(4), as the paper's ode45, or 8(5,3) for
+//! conservation tests; Radau IIA 5 for comparison). For those, each call
 //! integrates with the contact mode frozen; a custom output hook watches
 //! the plant's switching function after every accepted step (the crate's
 //! own event hook skips the first step of a solve, and a 1 ms control
@@ -103,9 +106,9 @@ impl std::fmt::Display for IntegrationError {
 impl std::error::Error for IntegrationError {}
 
 /// Contact events allowed in one interval before the run is declared chattering.
-const MAX_EVENTS_PER_INTERVAL: usize = 50;
+pub(crate) const MAX_EVENTS_PER_INTERVAL: usize = 50;
 /// Width of the bracket that ends the event search [s].
-const EVENT_TIME_TOLERANCE: f64 = 1e-13;
+pub(crate) const EVENT_TIME_TOLERANCE: f64 = 1e-13;
 
 pub struct Integrator {
     settings: Settings,
@@ -113,7 +116,7 @@ pub struct Integrator {
     h_next: Cell<f64>,
     pub stats: Stats,
     /// The linearly implicit method's own state, when it is the method.
-    ros2: Option<RosenbrockW>,
+    rosenbrock: Option<RosenbrockW>,
 }
 
 /// Output hook: keeps the last point and stops at the first crossing of the
@@ -192,8 +195,9 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
 
 impl Integrator {
     pub fn new(settings: Settings) -> Self {
-        let ros2 = (settings.method == Method::RosenbrockW).then(|| RosenbrockW::new(settings.rtol, settings.atol));
-        Self { settings, h_next: Cell::new(0.0), stats: Stats::default(), ros2 }
+        let rosenbrock =
+            (settings.method == Method::RosenbrockW).then(|| RosenbrockW::new(settings.rtol, settings.atol));
+        Self { settings, h_next: Cell::new(0.0), stats: Stats::default(), rosenbrock }
     }
 
     /// Integrates `plant` from (t0, y0) to t1, restarting at every contact
@@ -211,9 +215,9 @@ impl Integrator {
         t1: f64,
         y0: &PlantState<NQ, NV>,
     ) -> Result<PlantState<NQ, NV>, IntegrationError> {
-        if let Some(ros2) = &mut self.ros2 {
-            let y = ros2.advance(plant, t0, t1, y0);
-            self.stats = ros2.stats;
+        if let Some(rosenbrock) = &mut self.rosenbrock {
+            let y = rosenbrock.advance(plant, t0, t1, y0);
+            self.stats = rosenbrock.stats;
             return y;
         }
         let (mut t, mut y) = (t0, *y0);

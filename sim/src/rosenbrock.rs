@@ -56,7 +56,7 @@
 use estimator::nalgebra::{SMatrix, SVector};
 use estimator::{Error, GeneratedModel};
 
-use crate::integrate::{IntegrationError, Stats};
+use crate::integrate::{IntegrationError, Stats, EVENT_TIME_TOLERANCE, MAX_EVENTS_PER_INTERVAL};
 use differential_equations::traits::State as _;
 
 use crate::plant::{Linearization, Plant, PlantState};
@@ -86,10 +86,6 @@ const MIN_FACTOR: f64 = 0.2;
 const MAX_FACTOR: f64 = 5.0;
 /// Rejected steps in a row before giving up.
 const MAX_REJECTS: usize = 60;
-/// Width of the bracket that ends the event search [s].
-const EVENT_TIME_TOLERANCE: f64 = 1e-13;
-/// Contact events allowed in one interval.
-const MAX_EVENTS_PER_INTERVAL: usize = 50;
 
 /// ROS34PW2 with the stiff part of the Jacobian; see the module documentation.
 #[derive(Clone, Debug)]

@@ -26,7 +26,7 @@ use estimator::{GeneratedModel, InputKind, Model, Parameters, Workspace};
 use serde::Deserialize;
 
 use crate::allocation::Allocator;
-use crate::controller::ControllerError;
+use crate::controller::{check_settings, ControllerError};
 use crate::lqr::lqr;
 
 /// Gains and weights of the spatial cascade (Bryson's rule: weight = 1 /
@@ -76,29 +76,17 @@ impl Default for SpatialSettings {
 impl SpatialSettings {
     /// (key, problem) of the first invalid setting.
     pub fn check(&self) -> Result<(), (String, String)> {
-        let positive = [
-            ("lateral_kp", self.lateral_kp),
-            ("lateral_kd", self.lateral_kd),
-            ("attitude_r", self.attitude_r),
-            ("yaw_r", self.yaw_r),
-            ("altitude_r", self.altitude_r),
-        ];
-        for (key, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err((key.into(), format!("must be finite and positive, got {v}")));
-            }
-        }
-        if !(self.tilt_limit_deg > 0.0 && self.tilt_limit_deg < 90.0) {
-            return Err(("tilt_limit_deg".into(), format!("must lie in (0, 90), got {}", self.tilt_limit_deg)));
-        }
-        let weights =
-            self.attitude_q.iter().map(|w| ("attitude_q", *w)).chain(self.yaw_q.iter().map(|w| ("yaw_q", *w)));
-        for (key, w) in weights.chain(self.altitude_q.iter().map(|w| ("altitude_q", *w))) {
-            if !(w.is_finite() && w >= 0.0) {
-                return Err((key.into(), format!("weights must be finite and non-negative, got {w}")));
-            }
-        }
-        Ok(())
+        check_settings(
+            &[
+                ("lateral_kp", self.lateral_kp),
+                ("lateral_kd", self.lateral_kd),
+                ("attitude_r", self.attitude_r),
+                ("yaw_r", self.yaw_r),
+                ("altitude_r", self.altitude_r),
+            ],
+            ("tilt_limit_deg", self.tilt_limit_deg),
+            &[("attitude_q", &self.attitude_q[..]), ("yaw_q", &self.yaw_q[..]), ("altitude_q", &self.altitude_q[..])],
+        )
     }
 }
 

@@ -214,3 +214,54 @@ fn estimate_runs_every_method_on_a_log() {
     assert!(stderr.contains("bandwidth"), "{stderr}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn sim_wall3d_writes_spatial_columns_and_estimate_replays_them() {
+    // Fails on: a spatial log column named other than MODEL.md says (a
+    // contract with tools outside the project), or `am estimate` reading
+    // a spatial log differently from the simulator's own estimators (the
+    // quaternion or body-rate columns mixed up).
+    let dir = scratch("wall3d");
+    let out = dir.join("out");
+    let (code, stdout, stderr) = am(&["sim", "wall3d", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("fz = "), "{stdout}");
+    assert_eq!(names(&out), ["wall3d.csv", "wall3d.png", "wall3d.svg", "wall3d_summary.json"]);
+    let log = out.join("wall3d.csv");
+    let text = std::fs::read_to_string(&log).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let expected = "t,x,y,z,qw,qx,qy,qz,a1,b1,a2,b2,a3,b3,a4,b4,vx,vy,vz,wx,wy,wz,a1d,b1d,a2d,b2d,a3d,b3d,a4d,b4d";
+    assert_eq!(header[..30].join(","), expected);
+    for col in ["u1", "u4", "tau_t1", "tau_t4", "fx_true", "fy_true", "fz_true", "fz_momentum", "z_ee", "zd_ee"] {
+        assert!(header.contains(&col), "missing column {col}");
+    }
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let forces = dir.join("momentum.csv");
+    let (code, _, stderr) = am(&[
+        "estimate",
+        "--model",
+        "spatial4",
+        "--method",
+        "momentum",
+        "--input",
+        log.to_str().unwrap(),
+        "--out",
+        forces.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let replayed = std::fs::read_to_string(&forces).unwrap();
+    let mut lines = replayed.lines();
+    assert_eq!(lines.next().unwrap(), "t,fx,fy,fz,sigma_min,resolved");
+    let (fx, fz) = (column("fx_momentum"), column("fz_momentum"));
+    let mut compared = 0;
+    for (row, logged) in lines.zip(text.lines().skip(1)) {
+        let r: Vec<&str> = row.split(',').collect();
+        let l: Vec<&str> = logged.split(',').collect();
+        assert_eq!(r[0], l[0]);
+        // Bit for bit: both print the shortest round-trip form.
+        assert_eq!((r[1], r[3]), (l[fx], l[fz]), "t = {}", r[0]);
+        compared += 1;
+    }
+    assert_eq!(compared, 10_001);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
