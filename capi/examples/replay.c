@@ -4,7 +4,7 @@
  *
  *   replay METHOD [BANDWIDTH_HZ] < log.csv > forces.csv
  *
- * METHOD is static, dynamic, dynamic-filtered, momentum, arm-only or
+ * METHOD is static, dynamic, dynamic-filtered, momentum, arm-only, kalman or
  * weighted; BANDWIDTH_HZ (default 10) sets the filter of the two that have
  * one. The log is the `am estimate` format for model planar4: a header of
  * column names, then one row per sample; the columns t, the coordinates,
@@ -27,7 +27,7 @@
 #define MAX_LINE 65536
 #define MAX_COLUMNS 1024
 
-static const char *method_names[] = {"static", "dynamic", "dynamic-filtered", "momentum", "arm-only", "weighted"};
+static const char *method_names[] = {"static", "dynamic", "dynamic-filtered", "momentum", "arm-only", "weighted", "kalman"};
 
 /* Splits `line` at commas in place; returns the number of fields. */
 static int split(char *line, char **fields, int max) {

@@ -116,7 +116,7 @@ double number(const std::vector<std::string> &fields, int column) {
 }  // namespace
 
 int main(int argc, char **argv) {
-    const std::array<std::string, 6> methods = {"static", "dynamic", "dynamic-filtered", "momentum", "arm-only", "weighted"};
+    const std::array<std::string, 7> methods = {"static", "dynamic", "dynamic-filtered", "momentum", "arm-only", "weighted", "kalman"};
     if (argc < 2 || argc > 3) {
         std::cerr << "usage: " << argv[0] << " METHOD [BANDWIDTH_HZ] < log.csv > forces.csv\n";
         return 2;

@@ -51,8 +51,9 @@ typedef enum am_status {
     AM_GENERATED_CODE_FAILED,     /* the generated code failed or produced a non-finite value */
     AM_INTERNAL,                  /* a bug (a caught panic): reset the estimator */
     AM_QUATERNION_NOT_UNIT,       /* the attitude quaternion's norm is off 1 by more than 1e-3 */
-    AM_IRREGULAR_INTERVAL         /* the interval since the last sample is under a quarter of the recent
+    AM_IRREGULAR_INTERVAL,        /* the interval since the last sample is under a quarter of the recent
                                      median: the sample was skipped (finite-difference methods) */
+    AM_FILTER_DIVERGED            /* the Kalman filter's innovations stayed far outside their covariance: reset it */
 } am_status;
 
 /* A static, NUL-terminated message for `status` ("unknown status" for other values). */
@@ -65,7 +66,8 @@ typedef enum am_method {
     AM_METHOD_DYNAMIC_FILTERED,   /* the dynamic estimate through a first-order low-pass (bandwidth_hz) */
     AM_METHOD_MOMENTUM,           /* the generalised-momentum observer (bandwidth_hz): no acceleration needed */
     AM_METHOD_ARM_ONLY,           /* eq. 2 on the arm's joint rows only: independent of the thrust model */
-    AM_METHOD_WEIGHTED            /* eq. 2, weighted least squares, each row in newtons */
+    AM_METHOD_WEIGHTED,           /* eq. 2, weighted least squares, each row in newtons */
+    AM_METHOD_KALMAN              /* the model-based Kalman filter, default settings (q and v measured) */
 } am_method;
 
 /* ---------------------------------------------------------------------------

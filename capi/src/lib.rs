@@ -49,10 +49,12 @@ pub enum am_status {
     AM_QUATERNION_NOT_UNIT = 8,
     /// A sample interval far shorter than the recent ones; the sample was skipped.
     AM_IRREGULAR_INTERVAL = 9,
+    /// The Kalman filter diverged: reset it.
+    AM_FILTER_DIVERGED = 10,
 }
 
 /// The estimation methods (C: `am_method`), in the order of [`Method::ALL`].
-pub const METHODS: [Method; 6] = Method::ALL;
+pub const METHODS: [Method; 7] = Method::ALL;
 
 fn status_of(e: &Error) -> am_status {
     match e {
@@ -68,6 +70,8 @@ fn status_of(e: &Error) -> am_status {
         Error::GeneratedCode { .. } | Error::NonFiniteResult { .. } => am_status::AM_GENERATED_CODE_FAILED,
         Error::QuaternionNotUnit { .. } => am_status::AM_QUATERNION_NOT_UNIT,
         Error::IrregularInterval { .. } => am_status::AM_IRREGULAR_INTERVAL,
+        Error::FilterDiverged { .. } => am_status::AM_FILTER_DIVERGED,
+        Error::InvalidSetting { .. } => am_status::AM_INVALID_ARGUMENT,
         _ => am_status::AM_INTERNAL,
     }
 }
@@ -85,6 +89,7 @@ pub fn message(status: c_int) -> &'static core::ffi::CStr {
         7 => c"internal error (a bug): please report it; reset the estimator before using it again",
         8 => c"the attitude quaternion's norm is off 1 by more than 1e-3",
         9 => c"the sample interval is far shorter than the recent ones; the sample was skipped",
+        10 => c"the Kalman filter diverged (innovations far outside their covariance): reset it",
         _ => c"unknown status",
     }
 }
@@ -555,11 +560,11 @@ mod tests {
 
     #[test]
     fn every_status_has_its_own_message() {
-        let messages: Vec<&str> = (0..10).map(|s| message(s).to_str().unwrap()).collect();
+        let messages: Vec<&str> = (0..11).map(|s| message(s).to_str().unwrap()).collect();
         for (i, m) in messages.iter().enumerate() {
             assert!(!messages[..i].contains(m), "status {i} shares its message");
         }
-        assert_eq!(message(10).to_str().unwrap(), "unknown status");
+        assert_eq!(message(11).to_str().unwrap(), "unknown status");
         assert_eq!(message(-1).to_str().unwrap(), "unknown status");
     }
 
@@ -567,7 +572,8 @@ mod tests {
     fn unknown_methods_are_refused() {
         assert_eq!(method_of(0), Some(Method::Static));
         assert_eq!(method_of(5), Some(Method::Weighted));
-        assert_eq!(method_of(6), None);
+        assert_eq!(method_of(6), Some(Method::Kalman));
+        assert_eq!(method_of(7), None);
         assert_eq!(method_of(-1), None);
     }
 }

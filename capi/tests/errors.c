@@ -46,7 +46,7 @@ static void sample(int k, double q[AM_PLANAR4_NQ], double v[AM_PLANAR4_NV], doub
 }
 
 static void names_and_defaults(void) {
-    for (int s = AM_OK; s <= AM_IRREGULAR_INTERVAL; s++) {
+    for (int s = AM_OK; s <= AM_FILTER_DIVERGED; s++) {
         CHECK(am_status_message((am_status)s) != NULL);
         for (int r = AM_OK; r < s; r++) {
             CHECK(strcmp(am_status_message((am_status)s), am_status_message((am_status)r)) != 0);
@@ -74,7 +74,7 @@ static void construction(void) {
     double p[AM_PLANAR4_NP];
     am_planar4_default_parameters(p, AM_PLANAR4_NP);
     EXPECT(am_planar4_estimator_new(AM_METHOD_STATIC, NULL, 10.0, NULL), AM_INVALID_ARGUMENT);
-    EXPECT(am_planar4_estimator_new((am_method)6, NULL, 10.0, &e), AM_INVALID_ARGUMENT);
+    EXPECT(am_planar4_estimator_new((am_method)7, NULL, 10.0, &e), AM_INVALID_ARGUMENT);
     EXPECT(am_planar4_estimator_new((am_method)-1, NULL, 10.0, &e), AM_INVALID_ARGUMENT);
     EXPECT(am_planar4_estimator_new(AM_METHOD_MOMENTUM, NULL, -1.0, &e), AM_INVALID_ARGUMENT);
     EXPECT(am_planar4_estimator_new(AM_METHOD_DYNAMIC_FILTERED, NULL, NAN, &e), AM_INVALID_ARGUMENT);

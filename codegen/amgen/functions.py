@@ -27,6 +27,7 @@ FUNCTION_NAMES = [
     "bodies", "actuators", "dynamics", "forward_dynamics", "ee_state",
     "static_estimate", "dynamic_estimate", "arm_only_estimate", "weighted_estimate",
     "momentum", "beta", "momentum_state", "momentum_observer",
+    "filter_model",
 ]
 
 # Which functions each estimator calls; `Work` (every function) is the
@@ -35,6 +36,7 @@ WORK_GROUPS = {
     "StaticWork": ["static_estimate"],
     "DynamicWork": ["dynamic_estimate", "arm_only_estimate", "weighted_estimate"],
     "ObserverWork": ["momentum_state", "momentum_observer"],
+    "FilterWork": ["filter_model"],
     "Work": FUNCTION_NAMES,
 }
 
@@ -100,6 +102,21 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
     residual = decay * r_prev + (1 - decay) * tau_ext
     observer = zip(estimate_outputs, least_squares_force(t.J_EE, residual))
 
+    # The Kalman filter's process model: v' from the forward dynamics with
+    # J_EE^T f, and its Jacobians in the speeds' tangent space. With
+    # r(q, v, vd) = A u - (M vd + C v) - D v - G - K + J_EE^T f (zero on the
+    # trajectory), dv'/dx = M^-1 dr/dx at the solved v' (implicit
+    # differentiation): no derivative through the Cholesky factorisation.
+    # dr/dq is taken along q' = N v (dq = N dv), so a spatial base's
+    # attitude error is the body-frame rotation vector. `thrust_force` is
+    # the thrusts' generalised force A[:, rotors] u[rotors]: a common
+    # thrust-scale factor s moves r by thrust_force ds / s.
+    residual_dyn = Au - t.inertial_kane - ca.mtimes(t.D, v) - t.G - t.K + ca.mtimes(t.J_EE.T, f_ee)
+    dr_dq = ca.substitute(ca.mtimes(ca.jacobian(residual_dyn, q), mech.N), vd, vd_forward)
+    dr_dv = ca.substitute(ca.jacobian(residual_dyn, v), vd, vd_forward)
+    n_rotors = len(mech.rotors)
+    thrust_force = ca.mtimes(t.A[:, :n_rotors], u[:n_rotors])
+
     Q, V, VD, U, PP = ("q", q), ("v", v), ("vd", vd), ("u", u), ("p", P)
     funcs = [
         # The equations' terms, one function each (inspection, am terms, verify).
@@ -137,6 +154,10 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
         fn("momentum_observer", [Q, V, ("u_prev", u_prev), U, ("dt", dt), ("decay", decay), ("p_prev", p_prev),
                                  ("drift_prev", drift_prev), ("r_prev", r_prev), PP],
            list(observer) + [("r", residual), ("momentum", t.momentum_kane), ("drift", drift)]),
+        # The Kalman filter's process model and its Jacobians.
+        fn("filter_model", [Q, V, U, ("f", f_ee), PP],
+           [("vd", vd_forward), ("M", t.M_kane), ("dr_dq", dr_dq), ("dr_dv", dr_dv), ("J_EE", t.J_EE),
+            ("thrust_force", thrust_force)]),
     ]
     names = [f.name().split("_", 1)[1] for f in funcs]
     assert names == FUNCTION_NAMES, names

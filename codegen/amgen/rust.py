@@ -180,8 +180,9 @@ def model_module(m: dict, banner: list[str]) -> str:
     s.append(f"    const INPUT_CNAMES: [&'static CStr; NU] = {cnames([i['name'] for i in m['inputs']])};\n")
     s.append(f"    const PARAMETER_CNAMES: &'static [&'static CStr] = &{cnames([p['name'] for p in m['parameters']])};\n")
     s.append("    type Params = Params;\n")
-    for group in ("Work", "StaticWork", "DynamicWork", "ObserverWork"):
+    for group in ("Work", "StaticWork", "DynamicWork", "ObserverWork", "FilterWork"):
         s.append(f"    type {group} = Work<{work[group]['sz_iw']}, {work[group]['sz_w']}>;\n")
+    s.append("    type Kalman = KalmanEstimator;\n")
     s.append("    const FUNCTIONS: &'static [CasadiFunction; crate::spec::FUNCTION_COUNT] = &FUNCTIONS;\n")
     s.append("}\n\n")
     s.append("// The table must match the signatures estimator/src/spec.rs expects: checked at compile time.\n")
@@ -192,6 +193,9 @@ def model_module(m: dict, banner: list[str]) -> str:
                         ("FilteredDynamicEstimator", "The dynamic estimate through a first-order low-pass"),
                         ("MomentumObserver", "The generalised-momentum observer")):
         s.append(f"/// {what} for `{name}`.\npub type {alias} = crate::{alias}<{ty}, NQ, NV, NU, NF>;\n")
+    s.append("/// The Kalman filter's error-state dimension, 2 NV + 2 NF + 1 (q, v, f, thrust scale, accelerometer bias).\n")
+    s.append("pub const NX: usize = 2 * NV + 2 * NF + 1;\n")
+    s.append(f"/// The model-based Kalman filter for `{name}`.\npub type KalmanEstimator = crate::KalmanEstimator<{ty}, NQ, NV, NU, NF, NX>;\n")
     return "".join(s)
 
 

@@ -105,15 +105,20 @@ fn compare(crit: &mut Criterion, rows: &mut Vec<Row>, name: String, mut c: impl 
 
 /// Per-round medians of alternating blocks of `a` and `b` calls.
 fn interleaved(a: &mut impl FnMut(), b: &mut impl FnMut()) -> (f64, f64, f64) {
-    fn time(f: &mut impl FnMut()) -> f64 {
+    interleaved_with(a, b, ROUNDS, CALLS_PER_ROUND)
+}
+
+/// [`interleaved`] with a chosen number of rounds and calls per round.
+fn interleaved_with(a: &mut impl FnMut(), b: &mut impl FnMut(), rounds: usize, calls: usize) -> (f64, f64, f64) {
+    let time = |f: &mut dyn FnMut()| {
         let start = Instant::now();
-        for _ in 0..CALLS_PER_ROUND {
+        for _ in 0..calls {
             f();
         }
-        start.elapsed().as_nanos() as f64 / CALLS_PER_ROUND as f64
-    }
+        start.elapsed().as_nanos() as f64 / calls as f64
+    };
     let (mut ta, mut tb, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
-    for round in 0..ROUNDS {
+    for round in 0..rounds {
         let (x, y) = if round % 2 == 0 {
             let x = time(a);
             (x, time(b))
@@ -269,6 +274,99 @@ fn bench_model<
     );
 }
 
+/// A hover at rest: the identity attitude, the arm hanging, the thrusts
+/// that hold the base still; measured with the Kalman filter's default
+/// noise so that it sees a plausible flight (an equilibrium for planar4
+/// and spatial4).
+fn hover<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    model: &Model<G, NQ, NV, NU, NF>,
+) -> Inputs<NQ, NV, NU> {
+    let q0 = {
+        let mut q = SVector::<f64, NQ>::zeros();
+        if let Some(i) = G::QUATERNION {
+            q[i] = 1.0;
+        }
+        q
+    };
+    // Thrusts that hold the base still: the base rows of A u = G (least squares).
+    let mut ws = Workspace::new();
+    let g = estimator::compute_generalized_gravity(model, &mut ws, &q0).unwrap();
+    let a = estimator::compute_input_matrix(model, &mut ws, &q0).unwrap();
+    let rotors: Vec<usize> = (0..NU).filter(|&i| G::INPUTS[i].kind == estimator::InputKind::Thrust).collect();
+    let nb = G::BASE_VELOCITIES;
+    let a_base = estimator::nalgebra::DMatrix::from_fn(nb, rotors.len(), |r, c| a[(r, rotors[c])]);
+    let g_base = estimator::nalgebra::DVector::from_fn(nb, |r, _| g[r]);
+    let thrust = a_base.svd(true, true).solve(&g_base, 1e-12).unwrap();
+    let mut u0 = SVector::<f64, NU>::zeros();
+    for (k, &i) in rotors.iter().enumerate() {
+        u0[i] = thrust[k];
+    }
+    let settings = estimator::KalmanSettings::defaults::<G, NQ, NU, NF>();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(SEED + 2);
+    let mut normal = |sigma: f64| {
+        // Sum of 12 uniforms: a Gaussian to the third moment, enough here.
+        sigma * ((0..12).map(|_| rng.random::<f64>()).sum::<f64>() - 6.0)
+    };
+    let q = (0..STATES)
+        .map(|_| {
+            let dq = SVector::<f64, NV>::from_fn(|i, _| normal(settings.sigma_q[i]));
+            estimator::manifold::integrate::<G, NQ, NV, NU, NF>(&q0, &dq, 1.0)
+        })
+        .collect();
+    let v = (0..STATES).map(|_| SVector::from_fn(|i, _| normal(settings.sigma_v[i]))).collect();
+    Inputs { q, v, vd: vec![SVector::zeros(); STATES], u: vec![u0; STATES] }
+}
+
+/// One Kalman-filter update against one momentum-observer update on the
+/// same hovering samples: criterion for each, then interleaved medians
+/// (fewer calls per round than the other rows: a spatial update is tens of
+/// microseconds).
+fn bench_kalman<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    crit: &mut Criterion,
+    rows: &mut Vec<Row>,
+) {
+    use estimator::{ForceEstimator, KalmanFilter};
+    let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
+    let data = hover(&model);
+    let mut kalman = G::Kalman::with_settings(model, estimator::KalmanSettings::defaults::<G, NQ, NU, NF>()).unwrap();
+    let mut observer = MomentumObserver::new(model, 10.0).unwrap();
+    let (mut i, mut j, mut t1, mut t2) = (0usize, 0usize, 0.0f64, 0.0f64);
+    let mut a = || {
+        i = (i + 1) % STATES;
+        t1 += 1e-3;
+        // planar2 and hexa3 do not hang still at q = 0 (joint rest angles,
+        // a sprung wrist), so the constant "hover" is not a trajectory of
+        // theirs and their filter diverges now and then: reset it then.
+        match kalman.update(t1, black_box(&data.q[i]), black_box(&data.v[i]), black_box(&data.u[i])) {
+            Ok(e) => {
+                black_box(e.copied());
+            }
+            Err(_) => kalman.reset(),
+        }
+    };
+    let mut b = || {
+        j = (j + 1) % STATES;
+        t2 += 1e-3;
+        black_box(
+            observer.update(t2, black_box(&data.q[j]), black_box(&data.v[j]), black_box(&data.u[j])).unwrap().copied(),
+        );
+    };
+    let name = format!("{}_kalman_update_vs_momentum", G::NAME);
+    let mut group = crit.benchmark_group(&name);
+    group.sample_size(20);
+    group.bench_function("kalman", |bench| bench.iter(&mut a));
+    group.bench_function("momentum", |bench| bench.iter(&mut b));
+    group.finish();
+    let (ta, tb, _) = interleaved_with(&mut a, &mut b, 51, 200);
+    rows.push(Row { name, c_ns: ta, rust_ns: tb, ratio: ta / tb });
+}
+
 fn main() {
     let mut crit = Criterion::default().configure_from_args();
     let mut rows = Vec::new();
@@ -278,9 +376,18 @@ fn main() {
         };
     }
     estimator::for_each_model!(bench);
+    macro_rules! bench_kf {
+        ($name:ident, $ty:ty, $nq:literal, $nv:literal, $nu:literal, $nf:literal) => {
+            bench_kalman::<$ty, $nq, $nv, $nu, $nf>(&mut crit, &mut rows);
+        };
+    }
+    estimator::for_each_model!(bench_kf);
     crit.final_summary();
     println!("\ninterleaved, median of {ROUNDS} rounds x {CALLS_PER_ROUND} calls; a/b: direct C / Rust API,");
-    println!("or for *_vs_momentum: DynamicEstimator::update / MomentumObserver::update");
+    println!("or for *_vs_momentum: DynamicEstimator::update / MomentumObserver::update;");
+    println!(
+        "for *_kalman_update_vs_momentum (51 rounds x 200 calls, hover): a Kalman update, b an observer update, a/b"
+    );
     println!("{:<36} {:>10} {:>10} {:>8}", "benchmark", "a ns", "b ns", "b/a");
     for r in rows {
         println!("{:<36} {:>10.1} {:>10.1} {:>8.3}", r.name, r.c_ns, r.rust_ns, r.ratio);

@@ -5,7 +5,7 @@
 use nalgebra::SVector;
 
 use crate::{
-    DynamicEstimator, Error, Estimate, FilteredDynamicEstimator, ForceEstimator, GeneratedModel, Model,
+    DynamicEstimator, Error, Estimate, FilteredDynamicEstimator, ForceEstimator, GeneratedModel, KalmanFilter, Model,
     MomentumObserver, StaticEstimator, Workspace,
 };
 
@@ -24,12 +24,22 @@ pub enum Method {
     ArmOnly,
     /// Paper eq. 2, weighted least squares over every row ([`default_weights`]).
     Weighted,
+    /// The model-based Kalman filter (`crate::kalman`), with
+    /// [`crate::KalmanSettings::defaults`].
+    Kalman,
 }
 
 impl Method {
     /// Every method, in the order of the C ABI's `am_method`.
-    pub const ALL: [Method; 6] =
-        [Method::Static, Method::Dynamic, Method::DynamicFiltered, Method::Momentum, Method::ArmOnly, Method::Weighted];
+    pub const ALL: [Method; 7] = [
+        Method::Static,
+        Method::Dynamic,
+        Method::DynamicFiltered,
+        Method::Momentum,
+        Method::ArmOnly,
+        Method::Weighted,
+        Method::Kalman,
+    ];
 
     /// The method's name (`static`, `dynamic-filtered`, ...).
     pub fn name(self) -> &'static str {
@@ -40,6 +50,7 @@ impl Method {
             Method::Momentum => "momentum",
             Method::ArmOnly => "arm-only",
             Method::Weighted => "weighted",
+            Method::Kalman => "kalman",
         }
     }
 
@@ -96,6 +107,8 @@ pub enum AnyEstimator<
     DynamicFiltered(FilteredDynamicEstimator<G, NQ, NV, NU, NF>),
     /// The momentum observer.
     Momentum(MomentumObserver<G, NQ, NV, NU, NF>),
+    /// The Kalman filter.
+    Kalman(G::Kalman),
 }
 
 impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
@@ -117,6 +130,10 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
                 let w = default_weights(&model)?;
                 AnyEstimator::Dynamic(DynamicEstimator::weighted(model, w)?)
             }
+            Method::Kalman => AnyEstimator::Kalman(G::Kalman::with_settings(
+                model,
+                crate::KalmanSettings::defaults::<G, NQ, NU, NF>(),
+            )?),
         })
     }
 
@@ -127,6 +144,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             AnyEstimator::Dynamic(e) => e.model(),
             AnyEstimator::DynamicFiltered(e) => e.model(),
             AnyEstimator::Momentum(e) => e.model(),
+            AnyEstimator::Kalman(e) => KalmanFilter::model(e),
         }
     }
 
@@ -137,6 +155,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             AnyEstimator::Dynamic(e) => e.set_model(model),
             AnyEstimator::DynamicFiltered(e) => e.set_model(model),
             AnyEstimator::Momentum(e) => e.set_model(model),
+            AnyEstimator::Kalman(e) => KalmanFilter::set_model(e, model),
         }
     }
 
@@ -158,6 +177,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             AnyEstimator::Dynamic(e) => ForceEstimator::name(e),
             AnyEstimator::DynamicFiltered(e) => ForceEstimator::name(e),
             AnyEstimator::Momentum(e) => ForceEstimator::name(e),
+            AnyEstimator::Kalman(e) => ForceEstimator::name(e),
         }
     }
 
@@ -174,6 +194,21 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             AnyEstimator::Dynamic(e) => e.update(t, q, v, u),
             AnyEstimator::DynamicFiltered(e) => e.update(t, q, v, u),
             AnyEstimator::Momentum(e) => e.update(t, q, v, u),
+            AnyEstimator::Kalman(e) => ForceEstimator::update(e, t, q, v, u),
+        }
+    }
+
+    fn update_with_accelerometer(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
+        u: &SVector<f64, NU>,
+        acc: Option<&SVector<f64, NF>>,
+    ) -> Result<Option<&Estimate<NF>>, Error> {
+        match self {
+            AnyEstimator::Kalman(e) => e.update_with_accelerometer(t, q, v, u, acc),
+            other => other.update(t, q, v, u),
         }
     }
 
@@ -183,6 +218,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             AnyEstimator::Dynamic(e) => e.reset(),
             AnyEstimator::DynamicFiltered(e) => e.reset(),
             AnyEstimator::Momentum(e) => e.reset(),
+            AnyEstimator::Kalman(e) => ForceEstimator::reset(e),
         }
     }
 
@@ -192,6 +228,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             AnyEstimator::Dynamic(e) => e.restarts(),
             AnyEstimator::DynamicFiltered(e) => e.restarts(),
             AnyEstimator::Momentum(e) => e.restarts(),
+            AnyEstimator::Kalman(e) => ForceEstimator::restarts(e),
         }
     }
 

@@ -86,6 +86,21 @@ pub enum Error {
         /// The value given.
         value: f64,
     },
+    /// An estimator setting is out of range (a standard deviation that is
+    /// not positive, a rate that is negative or not finite).
+    InvalidSetting {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The Kalman filter's innovations stayed far outside their covariance
+    /// (see `crate::kalman`), or its covariance stopped being finite and
+    /// positive: its estimates cannot be trusted until `reset()`.
+    FilterDiverged {
+        /// The sample's time [s].
+        at: f64,
+    },
     /// Generated code returned a non-zero status.
     GeneratedCode {
         /// The function.
@@ -152,6 +167,12 @@ impl fmt::Display for Error {
             ),
             Error::UnknownParameter => write!(f, "unknown parameter name"),
             Error::InvalidTolerance { value } => write!(f, "tolerance {value} is not finite and in range"),
+            Error::InvalidSetting { name, value } => write!(f, "setting {name} = {value} is out of range"),
+            Error::FilterDiverged { at } => write!(
+                f,
+                "the Kalman filter diverged at t = {at} s (innovations far outside their covariance, or a \
+                 non-finite covariance): reset it"
+            ),
             Error::GeneratedCode { function, status } => {
                 write!(f, "generated function {function} returned status {status}")
             }

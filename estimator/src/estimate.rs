@@ -266,6 +266,21 @@ pub trait ForceEstimator<const NQ: usize, const NV: usize, const NU: usize, cons
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error>;
 
+    /// [`ForceEstimator::update`] with the base accelerometer's specific
+    /// force in the body frame [m/s^2] (dim NF), for the estimators that use
+    /// it (the Kalman filter); the others ignore it.
+    fn update_with_accelerometer(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
+        u: &SVector<f64, NU>,
+        acc: Option<&SVector<f64, NF>>,
+    ) -> Result<Option<&Estimate<NF>>, Error> {
+        let _ = acc;
+        self.update(t, q, v, u)
+    }
+
     /// Forgets every sample seen.
     fn reset(&mut self);
 

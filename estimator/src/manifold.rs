@@ -7,7 +7,7 @@
 //! with the exponential of the body-frame rotation: quat (+) w h =
 //! quat * exp(w h / 2), which keeps it exactly unit.
 
-use nalgebra::{ComplexField, RealField, SVector, Vector3, Vector4};
+use nalgebra::{ComplexField, RealField, SMatrix, SVector, Vector3, Vector4};
 
 use crate::{Error, GeneratedModel};
 
@@ -139,6 +139,44 @@ pub fn tangent<
         }
     }
     d
+}
+
+/// The base's body-to-world rotation (NF x NF: 2 x 2 in the plane, 3 x 3 in space).
+pub fn base_rotation<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    q: &SVector<f64, NQ>,
+) -> SMatrix<f64, NF, NF> {
+    let mut r = SMatrix::<f64, NF, NF>::identity();
+    match G::QUATERNION {
+        Some(i) => {
+            let (w, x, y, z) = (q[i], q[i + 1], q[i + 2], q[i + 3]);
+            let m = [
+                [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+                [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+                [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+            ];
+            for a in 0..NF.min(3) {
+                for b in 0..NF.min(3) {
+                    r[(a, b)] = m[a][b];
+                }
+            }
+        }
+        None => {
+            // The planar base angle follows x and y.
+            let theta = q[NF];
+            let (s, c) = (ComplexField::sin(theta), ComplexField::cos(theta));
+            r[(0, 0)] = c;
+            r[(0, 1)] = -s;
+            r[(1, 0)] = s;
+            r[(1, 1)] = c;
+        }
+    }
+    r
 }
 
 /// Hamilton product a * b of quaternions (w, x, y, z).

@@ -167,6 +167,11 @@ pub trait GeneratedModel<const NQ: usize, const NV: usize, const NU: usize, cons
     #[doc(hidden)]
     type ObserverWork: WorkArrays;
     #[doc(hidden)]
+    type FilterWork: WorkArrays;
+    /// The model's Kalman filter, its error-state dimension fixed by the
+    /// generated code (`KalmanEstimator<Self, NQ, NV, NU, NF, {2 NV + 2 NF + 1}>`).
+    type Kalman: crate::KalmanFilter<Self, NQ, NV, NU, NF>;
+    #[doc(hidden)]
     const FUNCTIONS: &'static [CasadiFunction; FUNCTION_COUNT];
 
     #[doc(hidden)]

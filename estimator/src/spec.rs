@@ -73,10 +73,11 @@ pub enum FunctionId {
     Beta,
     MomentumState,
     MomentumObserver,
+    FilterModel,
 }
 
 /// Number of generated functions per model.
-pub const FUNCTION_COUNT: usize = 26;
+pub const FUNCTION_COUNT: usize = 27;
 
 impl FunctionId {
     /// Every function, in table order.
@@ -107,6 +108,7 @@ impl FunctionId {
         FunctionId::Beta,
         FunctionId::MomentumState,
         FunctionId::MomentumObserver,
+        FunctionId::FilterModel,
     ];
 
     /// The signature the Rust side expects.
@@ -217,6 +219,18 @@ pub const SIGNATURES: [Signature; FUNCTION_COUNT] = [
             ("r", NV_VECTOR, Size::One),
             ("momentum", NV_VECTOR, Size::One),
             ("drift", NV_VECTOR, Size::One),
+        ],
+    },
+    Signature {
+        name: "filter_model",
+        inputs: &[Q, V, U, ("f", Size::Nf, Size::One), P],
+        outputs: &[
+            ("vd", NV_VECTOR, Size::One),
+            ("M", Size::Nv, Size::Nv),
+            ("dr_dq", Size::Nv, Size::Nv),
+            ("dr_dv", Size::Nv, Size::Nv),
+            ("J_EE", Size::Nf, Size::Nv),
+            ("thrust_force", NV_VECTOR, Size::One),
         ],
     },
 ];

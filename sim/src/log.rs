@@ -5,7 +5,9 @@
 //! Columns (MODEL.md): `t`; the true state, coordinates then speeds
 //! (planar4: `x, y, theta, q1..q4, xd, yd, thetad, q1d..q4d`; spatial4:
 //! `x, y, z, qw, qx, qy, qz, a1, b1, .., vx, vy, vz, wx, wy, wz, a1d, b1d, ..`);
-//! the state the estimators saw (`<name>_measured`); the commanded inputs
+//! the state the estimators saw (`<name>_measured`); with an accelerometer,
+//! its reading `acc_x, acc_y[, acc_z]` (specific force at the base's centre
+//! of mass in the body frame, bias and noise included) [m/s^2]; the commanded inputs
 //! (`u1, u2, tau_t1, tau_t2`) and those the rotors produced
 //! (`<name>_actual`); the true contact force (`fx_true, fy_true`); every
 //! estimate (`fx_static, fy_static, fx_dynamic, ...`, NaN while a method
@@ -38,6 +40,9 @@ pub fn header<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
     h.extend(q.iter().cloned());
     h.extend(qd.iter().cloned());
     h.extend(q.iter().chain(&qd).map(|c| format!("{c}_measured")));
+    if run.samples.first().is_some_and(|s| s.acc.is_some()) {
+        h.extend(axes.iter().map(|a| format!("acc_{a}")));
+    }
     h.extend(u.iter().cloned());
     h.extend(u.iter().map(|c| format!("{c}_actual")));
     h.extend(G::FORCE_AXES.iter().map(|a| format!("{a}_true")));
@@ -77,6 +82,9 @@ pub fn write_csv<
         row.clear();
         row.push(s.t);
         row.extend(s.q.iter().chain(&s.v).chain(&s.q_measured).chain(&s.v_measured));
+        if let Some(acc) = &s.acc {
+            row.extend(acc.iter());
+        }
         row.extend(s.u_commanded.iter().chain(&s.u_actual).chain(&s.force));
         let mut sigma_min = f64::NAN;
         for column in &run.estimates {

@@ -53,13 +53,15 @@ pub(crate) fn register_font() {
 
 /// Colours of the true force and of each method's estimate.
 pub(crate) fn method_color(index: usize) -> RGBColor {
-    const PALETTE: [RGBColor; 6] = [
+    const PALETTE: [RGBColor; 8] = [
         RGBColor(230, 120, 20),  // orange
         RGBColor(30, 100, 200),  // blue
         RGBColor(40, 160, 70),   // green
         RGBColor(170, 50, 160),  // purple
         RGBColor(200, 40, 40),   // red
         RGBColor(110, 110, 110), // grey
+        RGBColor(0, 170, 170),   // teal
+        RGBColor(140, 90, 40),   // brown
     ];
     PALETTE[index % PALETTE.len()]
 }

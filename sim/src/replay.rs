@@ -17,6 +17,12 @@
 //! quaternion off unit norm by more than 1e-3. Warnings (reported, the run
 //! goes on): a sample interval far shorter than the recent ones (the row
 //! gets no estimate) and a gap (differencing restarts after it).
+//!
+//! The accelerometer columns `acc_x, acc_y[, acc_z]` (the specific force in
+//! the body frame [m/s^2], as the simulator logs it), when all are present,
+//! go to the Kalman filter and the smoother, with `--sigma-acc` or the
+//! default: the TDK ICM-42688-P's noise density over a 1 kHz log's band.
+//! The smoother reads the whole log, then writes every row.
 
 use std::io::Read;
 
@@ -47,16 +53,28 @@ pub struct Replayed<const NF: usize> {
 }
 
 /// The column index of each quantity the model needs.
-struct Columns<const NQ: usize, const NV: usize, const NU: usize> {
+struct Columns<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
     t: usize,
     q: [usize; NQ],
     v: [usize; NV],
     u: [usize; NU],
+    /// The accelerometer's columns, when the log has all of them.
+    acc: Option<[usize; NF]>,
+}
+
+/// The accelerometer noise `am estimate` assumes without `--sigma-acc`
+/// [m/s^2]: the ICM-42688-P's density over the band of a 1 kHz log.
+pub fn default_sigma_acc() -> f64 {
+    crate::scenario::Accelerometer::<1> {
+        density: crate::scenario::Accelerometer::<1>::ICM42688P_DENSITY,
+        bias: SVector::zeros(),
+    }
+    .sigma(1000.0)
 }
 
 fn columns<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     header: &csv::StringRecord,
-) -> Result<Columns<NQ, NV, NU>, Vec<String>> {
+) -> Result<Columns<NQ, NV, NU, NF>, Vec<String>> {
     let mut problems = Vec::new();
     for (i, name) in header.iter().enumerate() {
         if let Some(j) = header.iter().skip(i + 1).position(|other| other.trim() == name.trim()) {
@@ -90,8 +108,11 @@ fn columns<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, 
             G::INPUTS.iter().map(|i| i.name).collect::<Vec<_>>().join(", ")
         ));
     }
+    let axes = crate::log::axes(&G::FORCE_AXES);
+    let acc: Vec<Option<usize>> = axes.iter().map(|a| find(&format!("acc_{a}"))).collect();
+    let acc = acc.iter().all(Option::is_some).then(|| std::array::from_fn(|k| acc[k].unwrap_or(0)));
     if problems.is_empty() {
-        Ok(Columns { t, q, v, u })
+        Ok(Columns { t, q, v, u, acc })
     } else {
         Err(problems)
     }
@@ -115,7 +136,17 @@ pub fn replay<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
         header = csv::StringRecord::from(fields);
     }
     let cols = columns::<G, NQ, NV, NU, NF>(&header)?;
+    let mut settings = *settings;
+    if cols.acc.is_some() && settings.kalman.sigma_acc.is_none() {
+        settings.kalman.sigma_acc = Some(default_sigma_acc());
+    }
+    if cols.acc.is_none() {
+        settings.kalman.sigma_acc = None;
+    }
+    let settings = &settings;
     let mut estimator = method.build(model, settings).map_err(|e| vec![format!("{}: {e}", method.name())])?;
+    // The smoother's log, read whole before it runs.
+    let mut log: Vec<estimator::SmootherSample<NQ, NV, NU, NF>> = Vec::new();
     let mut out = Replayed::default();
     let mut problems = Vec::new();
     let mut previous_t: Option<f64> = None;
@@ -156,6 +187,7 @@ pub fn replay<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
         let q = SVector::<f64, NQ>::from_fn(|i, _| cell(cols.q[i]));
         let v = SVector::<f64, NV>::from_fn(|i, _| cell(cols.v[i]));
         let u = SVector::<f64, NU>::from_fn(|i, _| cell(cols.u[i]));
+        let acc = cols.acc.map(|a| SVector::<f64, NF>::from_fn(|k, _| cell(a[k])));
         if bad.is_empty() {
             if let Some(prev) = previous_t {
                 if t <= prev {
@@ -173,9 +205,17 @@ pub fn replay<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
                 }
             }
         }
-        if bad.is_empty() {
+        if bad.is_empty() && !method.is_causal() {
+            // Checked now, so that a bad row is named by its line.
+            if let Err(e) = estimator::manifold::normalize::<G, NQ, NV, NU, NF>(&q) {
+                let names = &G::COORDINATES[G::QUATERNION.unwrap_or(0)..][..4];
+                bad.push(format!("line {line}, columns {}: {e}", names.join(", ")));
+            }
+            log.push(estimator::SmootherSample { t, q, v, u, acc });
+            previous_t = Some(t);
+        } else if bad.is_empty() {
             let restarts = estimator.restarts();
-            match estimator.update(t, &q, &v, &u) {
+            match estimator.update_with_accelerometer(t, &q, &v, &u, acc.as_ref()) {
                 Ok(Some(e)) => {
                     out.rows.push(Row { t, force: e.force, sigma_min: e.sigma_min(), resolved: Some(e.resolved()) })
                 }
@@ -186,6 +226,11 @@ pub fn replay<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
                             t - previous_t.unwrap_or(t)
                         ));
                     }
+                    out.rows.push(Row { t, ..nan });
+                }
+                Err(e @ Error::FilterDiverged { .. }) => {
+                    out.warnings.push(format!("line {line}: {e}; it restarts at the next row"));
+                    estimator.reset();
                     out.rows.push(Row { t, ..nan });
                 }
                 Err(e @ Error::IrregularInterval { .. }) => {
@@ -205,6 +250,14 @@ pub fn replay<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
             problems.truncate(MAX_REPORTED);
             problems.push(format!("stopped after {MAX_REPORTED} problems"));
             break;
+        }
+    }
+    if !method.is_causal() && problems.is_empty() {
+        let spec = crate::methods::EstimatorSpec { method, settings: *settings };
+        match smooth_log(model, &spec, &log) {
+            Ok(rows) => out.rows = rows,
+            // Rows are read one per line after the header.
+            Err(e) => problems.push(format!("line {}: {}: {}", e.sample + 2, method.name(), e.error)),
         }
     }
     if out.rows.is_empty() && problems.is_empty() {
@@ -235,4 +288,24 @@ pub fn write<const NF: usize>(rows: &[Row<NF>], axes: &[&str; NF], out: impl std
     }
     w.flush()?;
     Ok(())
+}
+
+/// The smoother over a whole log, one row per sample.
+fn smooth_log<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    model: Model<G, NQ, NV, NU, NF>,
+    spec: &crate::methods::EstimatorSpec<NV>,
+    log: &[estimator::SmootherSample<NQ, NV, NU, NF>],
+) -> Result<Vec<Row<NF>>, estimator::SampleError> {
+    use estimator::KalmanFilter;
+    let model =
+        model.with_resolution(spec.settings.resolution).map_err(|error| estimator::SampleError { sample: 0, error })?;
+    let estimates = G::Kalman::smooth(model, spec.settings.kalman.settings::<G, NQ, NU, NF>(), log)?;
+    Ok(log
+        .iter()
+        .zip(estimates)
+        .map(|(s, e)| match e {
+            Some(e) => Row { t: s.t, force: e.force, sigma_min: e.sigma_min(), resolved: Some(e.resolved()) },
+            None => Row { t: s.t, force: SVector::from_element(f64::NAN), sigma_min: f64::NAN, resolved: None },
+        })
+        .collect())
 }

@@ -145,6 +145,34 @@ pub struct NoiseFile {
     /// accepted for models with v = q'.
     pub v: Option<Vec<f64>>,
     pub qd: Option<Vec<f64>>,
+    /// A base accelerometer: its white-noise density [(m/s^2)/sqrt(Hz)];
+    /// present (even 0) means the log carries `acc_*` columns.
+    pub accelerometer_density: Option<f64>,
+    /// Its constant bias per axis [m/s^2] (default zero).
+    pub accelerometer_bias: Option<Vec<f64>>,
+}
+
+/// A simulated base accelerometer: the specific force at the base's centre
+/// of mass in the body frame, plus a constant bias and white noise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Accelerometer<const NF: usize> {
+    /// Noise density [(m/s^2)/sqrt(Hz)].
+    pub density: f64,
+    /// Bias per axis [m/s^2].
+    pub bias: SVector<f64, NF>,
+}
+
+impl<const NF: usize> Accelerometer<NF> {
+    /// The TDK ICM-42688-P's accelerometer noise density, 70 ug/sqrt(Hz)
+    /// (datasheet DS-000347, the part on many current flight controllers),
+    /// in (m/s^2)/sqrt(Hz).
+    pub const ICM42688P_DENSITY: f64 = 70e-6 * 9.80665;
+
+    /// The standard deviation of one sample at `rate` [Hz]: the density
+    /// over the Nyquist band, density sqrt(rate / 2).
+    pub fn sigma(&self, rate: f64) -> f64 {
+        self.density * (0.5 * rate).sqrt()
+    }
 }
 
 /// A checked scenario for model `G`.
@@ -174,6 +202,8 @@ pub struct Scenario<
     /// Standard deviation of the configuration noise per degree of freedom (dim NV).
     pub noise_q: SVector<f64, NV>,
     pub noise_v: SVector<f64, NV>,
+    /// The base accelerometer, if the scenario has one.
+    pub accelerometer: Option<Accelerometer<NF>>,
     pub controller: ControllerSettings,
     pub estimators: EstimatorSettings<NV>,
     /// The model the controller and the estimators use.
@@ -415,6 +445,16 @@ pub fn check<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize
         Some((key, v)) => c.nonnegative_vector::<NV>(&key, v, &speeds)?,
         None => SVector::zeros(),
     };
+    let accelerometer = match (file.noise.accelerometer_density, &file.noise.accelerometer_bias) {
+        (None, None) => None,
+        (density, bias) => Some(Accelerometer {
+            density: c.nonnegative("noise.accelerometer_density", density.unwrap_or(0.0))?,
+            bias: match bias {
+                Some(b) => c.vector::<NF>("noise.accelerometer_bias", b, &axes)?,
+                None => SVector::zeros(),
+            },
+        }),
+    };
     let controller =
         ControllerSettings::from_table::<G, NQ, NV, NU, NF>(file.controller.as_ref()).map_err(|(key, problem)| {
             let key = if key.is_empty() { "controller".to_string() } else { format!("controller.{key}") };
@@ -463,6 +503,7 @@ pub fn check<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize
         walls,
         noise_q,
         noise_v,
+        accelerometer,
         controller,
         estimators: EstimatorSettings { bandwidth, weights, ..Default::default() },
         model,

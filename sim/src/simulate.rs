@@ -39,6 +39,10 @@ pub struct Sample<const NQ: usize, const NV: usize, const NU: usize, const NF: u
     pub ee_velocity: SVector<f64, NF>,
     /// Deepest penetration over all walls [m] (negative: distance to the nearest); NaN without walls.
     pub penetration: f64,
+    /// The accelerometer's reading at t_k (specific force at the base's
+    /// centre of mass, body frame, with the scenario's bias and noise)
+    /// [m/s^2]; None without an accelerometer.
+    pub acc: Option<SVector<f64, NF>>,
 }
 
 /// A finished run.
@@ -131,12 +135,33 @@ pub fn simulate_with<
             .map_err(SimError::Controller)?;
     let mut plant = Plant::new(&scenario.truth, &scenario.walls);
     let mut integrator = Integrator::new(integration);
-    let specs = estimators;
+    // The estimators get the accelerometer's noise level when there is one.
+    let specs: Vec<EstimatorSpec<NV>> = estimators
+        .iter()
+        .map(|s| {
+            let mut s = *s;
+            if let Some(a) = &scenario.accelerometer {
+                s.settings.kalman.sigma_acc = Some(a.sigma(scenario.control_rate).max(MIN_ACCELEROMETER_SIGMA));
+            }
+            s
+        })
+        .collect();
+    let specs = &specs[..];
+    // Sample by sample; the smoother runs over the whole log at the end.
     let mut estimators = specs
         .iter()
-        .map(|s| s.build(model).map_err(|error| SimError::Estimator { method: s.method.name(), t: 0.0, error }))
+        .map(|s| {
+            if s.method.is_causal() {
+                s.build(model).map(Some).map_err(|error| SimError::Estimator { method: s.method.name(), t: 0.0, error })
+            } else {
+                Ok(None)
+            }
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(scenario.seed);
+    // The accelerometer draws from its own stream, so adding one leaves the
+    // other sensors' noise (and every other estimate) as it was.
+    let mut acc_rng = rand::rngs::StdRng::seed_from_u64(scenario.seed ^ 0xacce1);
     let mut noise = |sigma: &SVector<f64, NV>| {
         SVector::<f64, NV>::from_fn(|i, _| {
             let z: f64 = StandardNormal.sample(&mut rng);
@@ -169,13 +194,31 @@ pub fn simulate_with<
         let ee = plant.ee_state(&y).map_err(SimError::Model)?;
         let q_measured = estimator::manifold::integrate::<G, NQ, NV, NU, NF>(&q, &noise(&scenario.noise_q), 1.0);
         let v_measured = v + noise(&scenario.noise_v);
+        let acc = match &scenario.accelerometer {
+            Some(a) => {
+                let rates = plant.rates(t, &y).map_err(SimError::Model)?;
+                let sigma = a.sigma(scenario.control_rate);
+                let white = SVector::<f64, NF>::from_fn(|_, _| {
+                    let z: f64 = StandardNormal.sample(&mut acc_rng);
+                    sigma * z
+                });
+                Some(estimator::specific_force(&scenario.truth, &q, &rates.v) + a.bias + white)
+            }
+            None => None,
+        };
         for ((est, spec), column) in estimators.iter_mut().zip(specs).zip(&mut estimates) {
-            let e = est.update(t, &q_measured, &v_measured, &u_commanded).map_err(|error| SimError::Estimator {
-                method: spec.method.name(),
-                t,
-                error,
-            })?;
-            column.push(e.copied());
+            let Some(est) = est else { continue };
+            match est.update_with_accelerometer(t, &q_measured, &v_measured, &u_commanded, acc.as_ref()) {
+                Ok(e) => column.push(e.copied()),
+                // What a flight stack does with a diverged filter: reset it
+                // and go on (the sample has no estimate; the next one
+                // initialises it).
+                Err(estimator::Error::FilterDiverged { .. }) => {
+                    est.reset();
+                    column.push(None);
+                }
+                Err(error) => return Err(SimError::Estimator { method: spec.method.name(), t, error }),
+            }
         }
         let penetration = scenario.walls.iter().map(|w| w.penetration(&ee.position)).fold(f64::NAN, f64::max);
         samples.push(Sample {
@@ -190,6 +233,7 @@ pub fn simulate_with<
             ee_position: ee.position,
             ee_velocity: ee.velocity,
             penetration,
+            acc,
         });
         if k == steps {
             break;
@@ -199,6 +243,15 @@ pub fn simulate_with<
         u_lagged = Some(plant.input.at(t_next));
         progress(t_next);
     }
+    for (spec, column) in specs.iter().zip(&mut estimates) {
+        if !spec.method.is_causal() {
+            *column = smooth(model, spec, &samples).map_err(|e| SimError::Estimator {
+                method: spec.method.name(),
+                t: samples.get(e.sample).map_or(0.0, |s| s.t),
+                error: e.error,
+            })?;
+        }
+    }
     Ok(Run {
         samples,
         estimators: specs.to_vec(),
@@ -207,4 +260,24 @@ pub fn simulate_with<
         stats: integrator.stats,
         elapsed: started.elapsed(),
     })
+}
+
+/// The accelerometer noise the filter assumes at least [m/s^2]: an ideal
+/// (noise-free) simulated accelerometer still has the integration's error.
+const MIN_ACCELEROMETER_SIGMA: f64 = 1e-4;
+
+/// The smoother's estimates over a run's measured samples.
+pub fn smooth<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    model: estimator::Model<G, NQ, NV, NU, NF>,
+    spec: &EstimatorSpec<NV>,
+    samples: &[Sample<NQ, NV, NU, NF>],
+) -> Result<Vec<Option<Estimate<NF>>>, estimator::SampleError> {
+    use estimator::KalmanFilter;
+    let model =
+        model.with_resolution(spec.settings.resolution).map_err(|error| estimator::SampleError { sample: 0, error })?;
+    let log: Vec<estimator::SmootherSample<NQ, NV, NU, NF>> = samples
+        .iter()
+        .map(|s| estimator::SmootherSample { t: s.t, q: s.q_measured, v: s.v_measured, u: s.u_commanded, acc: s.acc })
+        .collect();
+    G::Kalman::smooth(model, spec.settings.kalman.settings::<G, NQ, NU, NF>(), &log)
 }

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::methods::{EstimatorSettings, EstimatorSpec, Method};
-use crate::scenario::{perturbed, ModelErrorFile, Scenario};
+use crate::scenario::{perturbed, Accelerometer, ModelErrorFile, Scenario};
 use crate::simulate::{simulate, SimError};
 use crate::summary::summarize;
 
@@ -36,6 +36,22 @@ pub const MODEL_ERRORS: [(&str, f64, f64, f64); 6] = [
     ("base mass -5%", 0.0, 0.0, -0.05),
     ("base mass +5%", 0.0, 0.0, 0.05),
 ];
+
+/// The study's accelerometer: the TDK ICM-42688-P's noise density (70
+/// ug/sqrt(Hz), datasheet DS-000347)...
+pub const ACCELEROMETER_DENSITY: f64 = Accelerometer::<1>::ICM42688P_DENSITY;
+
+/// ... and a constant bias of about 20 mg per axis (the order of a MEMS
+/// accelerometer's zero-g offset; assumed, not a datasheet figure), mixed
+/// in sign so that no axis is special.
+pub fn accelerometer_bias<const NF: usize>() -> SVector<f64, NF> {
+    const BIAS: [f64; 3] = [0.2, -0.15, 0.18];
+    SVector::from_fn(|k, _| BIAS[k % 3])
+}
+
+/// Without sensor noise the Kalman filter still assumes this fraction of
+/// the realistic set.
+pub const KALMAN_NOISE_FLOOR: f64 = 0.1;
 
 /// Standard deviations (q, qd) of a realistic sensor set, per coordinate:
 ///
@@ -105,6 +121,8 @@ pub struct Case {
     pub link_mass_error: f64,
     pub base_mass_error: f64,
     pub seed: u64,
+    /// Whether the base carries the study's accelerometer.
+    pub accelerometer: bool,
 }
 
 /// The study's grid: noise levels x seeds; the rotor lag without and with
@@ -119,6 +137,7 @@ pub fn cases(seeds: &[u64]) -> Vec<Case> {
         link_mass_error: 0.0,
         base_mass_error: 0.0,
         seed,
+        accelerometer: false,
     };
     let mut out = Vec::new();
     for &level in &NOISE_LEVELS {
@@ -133,6 +152,12 @@ pub fn cases(seeds: &[u64]) -> Vec<Case> {
                 ..base("rotor lag", format!("lag {} ms, noise {level}x", ROTOR_LAG * 1e3), level, seed)
             });
         }
+    }
+    for &seed in seeds {
+        out.push(Case {
+            accelerometer: true,
+            ..base("accelerometer", format!("noise {REALISTIC}x, accelerometer"), REALISTIC, seed)
+        });
     }
     for (name, thrust, link, base_mass) in MODEL_ERRORS {
         out.push(Case {
@@ -162,6 +187,8 @@ pub struct Record {
     /// Its components [N], one per force axis.
     pub steady_bias_components: Vec<f64>,
     pub time_to_90: Option<f64>,
+    /// Settling time after first contact [s] (`summary::MethodSummary::settling_time`).
+    pub settling_time: Option<f64>,
     /// Largest |estimate| in free flight after the first second [N] (the
     /// true force is zero there).
     pub free_flight_peak_after_1s: f64,
@@ -171,8 +198,12 @@ pub struct Record {
 pub const FREE_FLIGHT_SETTLED: f64 = 1.0;
 
 /// The estimators of every case: the methods without a bandwidth once, the
-/// two with one at every bandwidth.
-pub fn specs<const NV: usize>(weights: Option<SVector<f64, NV>>) -> Vec<EstimatorSpec<NV>> {
+/// two with one at every bandwidth; the Kalman filter and the smoother with
+/// `kalman` (the case's sensor noise, thrust-scale estimation on).
+pub fn specs<const NV: usize>(
+    weights: Option<SVector<f64, NV>>,
+    kalman: crate::methods::KalmanOptions<NV>,
+) -> Vec<EstimatorSpec<NV>> {
     let mut out = Vec::new();
     for method in Method::ALL {
         let bandwidths: &[f64] =
@@ -180,7 +211,7 @@ pub fn specs<const NV: usize>(weights: Option<SVector<f64, NV>>) -> Vec<Estimato
         for &bandwidth in bandwidths {
             out.push(EstimatorSpec {
                 method,
-                settings: EstimatorSettings { bandwidth, weights, ..Default::default() },
+                settings: EstimatorSettings { bandwidth, weights, kalman, ..Default::default() },
             });
         }
     }
@@ -207,7 +238,19 @@ pub fn run_case<
     sc.model_error =
         ModelErrorFile { thrust: case.thrust_error, link_mass: case.link_mass_error, base_mass: case.base_mass_error };
     sc.truth = perturbed(&sc.model, &sc.model_error).map_err(SimError::Model)?;
-    let run = simulate(&sc, &specs(base.estimators.weights))?;
+    sc.accelerometer =
+        case.accelerometer.then(|| Accelerometer { density: ACCELEROMETER_DENSITY, bias: accelerometer_bias() });
+    // The filter is told the sensors' noise, as the observer gets its best
+    // bandwidth; without noise it assumes a tenth of the realistic set (the
+    // integration's own error is not zero).
+    let level = case.noise_level.max(KALMAN_NOISE_FLOOR);
+    let kalman = crate::methods::KalmanOptions {
+        sigma_q: Some(q * level),
+        sigma_v: Some(v * level),
+        estimate_thrust_scale: true,
+        ..Default::default()
+    };
+    let run = simulate(&sc, &specs(base.estimators.weights, kalman))?;
     let summary = summarize(&sc.name, &run);
     let t_c = run.first_contact().unwrap_or(f64::INFINITY);
     let peaks = run.estimates.iter().map(|column| {
@@ -233,6 +276,7 @@ pub fn run_case<
             steady_bias: m.steady_error,
             steady_bias_components: m.steady_bias.clone(),
             time_to_90: m.time_to_90,
+            settling_time: m.settling_time,
             free_flight_peak_after_1s,
         })
         .collect())

@@ -32,6 +32,7 @@ pub fn write_csv(records: &[Record], axes: &[&str], path: &Path) -> Result<(), S
             "link_mass_error",
             "base_mass_error",
             "seed",
+            "accelerometer",
             "method",
             "bandwidth",
             "rmse_free_flight",
@@ -44,7 +45,7 @@ pub fn write_csv(records: &[Record], axes: &[&str], path: &Path) -> Result<(), S
         .map(|s| s.to_string())
         .collect();
         header.extend(axes.iter().map(|a| format!("steady_bias_{a}")));
-        header.extend(["time_to_90".to_string(), "free_flight_peak_after_1s".to_string()]);
+        header.extend(["time_to_90", "settling_time", "free_flight_peak_after_1s"].iter().map(|s| s.to_string()));
         w.write_record(&header)?;
         let mut buf = ryu::Buffer::new();
         for r in records {
@@ -54,6 +55,7 @@ pub fn write_csv(records: &[Record], axes: &[&str], path: &Path) -> Result<(), S
                 fields.push(log::format_f64(&mut buf, v).to_string());
             }
             fields.push(c.seed.to_string());
+            fields.push(u8::from(c.accelerometer).to_string());
             fields.push(r.method.to_string());
             let optional = |v: Option<f64>, buf: &mut ryu::Buffer| {
                 v.map_or(String::new(), |v| log::format_f64(buf, v).to_string())
@@ -66,6 +68,7 @@ pub fn write_csv(records: &[Record], axes: &[&str], path: &Path) -> Result<(), S
                 fields.push(log::format_f64(&mut buf, *v).to_string());
             }
             fields.push(optional(r.time_to_90, &mut buf));
+            fields.push(optional(r.settling_time, &mut buf));
             fields.push(log::format_f64(&mut buf, r.free_flight_peak_after_1s).to_string());
             w.write_record(&fields)?;
         }
@@ -112,13 +115,13 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
 
     let bw = best_bandwidth(records, REALISTIC);
     writeln!(s, "\nAt realistic noise ({REALISTIC}x), per phase, mean over {seeds} seeds:\n").unwrap();
-    writeln!(s, "| method | RMSE free flight [N] | RMSE impact [N] | RMSE steady [N] | RMSE all [N] | steady bias [N] | time to 90 % [ms] |").unwrap();
-    writeln!(s, "|---|---:|---:|---:|---:|---:|---:|").unwrap();
+    writeln!(s, "| method | RMSE free flight [N] | RMSE impact [N] | RMSE steady [N] | RMSE all [N] | steady bias [N] | time to 90 % [ms] | settling [ms] |").unwrap();
+    writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|").unwrap();
     for method in Method::ALL {
         let m = |f: &dyn Fn(&Record) -> f64| noise_metric(records, REALISTIC, method, f);
         writeln!(
             s,
-            "| {} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.1} |",
+            "| {} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.1} | {} |",
             label(method, bw),
             m(&|r| r.rmse_free_flight),
             m(&|r| r.rmse_impact),
@@ -126,8 +129,32 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
             m(&|r| r.rmse_total),
             m(&|r| r.steady_bias),
             m(&|r| r.time_to_90.unwrap_or(f64::NAN)) * 1e3,
+            settling(records, |r| selects(r, "noise", REALISTIC, method.name(), bw)),
         )
         .unwrap();
+    }
+    writeln!(s, "\n(Settling: the first time after first contact from which the error stays within 10 % of the steady force for 0.2 s, mean over the seeds that settle; \"never\" when none does. The Kalman filter and the smoother estimate the thrust scale and are told the sensors' noise.)").unwrap();
+
+    writeln!(s, "\nWhat the base accelerometer buys (TDK ICM-42688-P noise density, 20 mg bias per axis, estimated by the filter), realistic noise, mean over {seeds} seeds:\n").unwrap();
+    writeln!(s, "| method | RMSE free flight [N] | RMSE impact [N] | RMSE steady [N] | RMSE all [N] | settling [ms] |")
+        .unwrap();
+    writeln!(s, "|---|---:|---:|---:|---:|---:|").unwrap();
+    for method in [Method::Kalman, Method::Smoother] {
+        for (group, what) in [("noise", "without"), ("accelerometer", "with")] {
+            let keep = |r: &Record| selects(r, group, REALISTIC, method.name(), bw);
+            let m = |f: &dyn Fn(&Record) -> f64| mean(records, keep, f);
+            writeln!(
+                s,
+                "| {}, {what} accelerometer | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {} |",
+                method.name(),
+                m(&|r| r.rmse_free_flight),
+                m(&|r| r.rmse_impact),
+                m(&|r| r.rmse_steady),
+                m(&|r| r.rmse_total),
+                settling(records, keep),
+            )
+            .unwrap();
+        }
     }
 
     writeln!(s, "\nSteady-contact bias |mean estimate - mean true force| [N] (the true force is about 0.15 N) when the simulated truth differs from the model the estimators use (noise-free, one seed):\n").unwrap();
@@ -169,6 +196,16 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
         writeln!(s).unwrap();
     }
     s
+}
+
+/// Mean settling time [ms] of the records `keep` selects that settle, or "never".
+fn settling(records: &[Record], keep: impl Fn(&Record) -> bool) -> String {
+    let times: Vec<f64> = records.iter().filter(|r| keep(r)).filter_map(|r| r.settling_time).collect();
+    if times.is_empty() {
+        "never".to_string()
+    } else {
+        format!("{:.0}", times.iter().sum::<f64>() / times.len() as f64 * 1e3)
+    }
 }
 
 fn noise_label(i: usize) -> String {

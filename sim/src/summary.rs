@@ -17,6 +17,10 @@ use crate::simulate::Run;
 pub const IMPACT_WINDOW: f64 = 0.5;
 /// Length of the steady-contact phase at the end of the run [s].
 pub const STEADY_WINDOW: f64 = 2.0;
+/// The settling band, relative to the steady force.
+pub const SETTLING_FRACTION: f64 = 0.1;
+/// How long the error must stay in the band [s].
+pub const SETTLING_HOLD: f64 = 0.2;
 
 /// A time window [start, end), or [start, end] when it closes the run.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
@@ -44,6 +48,11 @@ pub struct MethodSummary {
     /// Time from first contact until the estimate first reaches 90 % of the
     /// steady true force (projected on its direction) [s].
     pub time_to_90: Option<f64>,
+    /// Settling time after first contact [s]: the first time from which
+    /// the error stays within [`SETTLING_FRACTION`] of the steady force for
+    /// [`SETTLING_HOLD`] (a response metric the impact spike does not
+    /// dominate); None if it never does.
+    pub settling_time: Option<f64>,
     /// |mean estimate - mean true force| over steady contact [N].
     pub steady_error: f64,
     /// The same, relative to |mean true force| [%].
@@ -113,8 +122,25 @@ pub fn summarize<const NQ: usize, const NV: usize, const NU: usize, const NF: us
                     .find(|(t, e, _)| *t >= t_c && e.dot(&direction) >= 0.9 * steady_force.norm())
                     .map(|(t, _, _)| t - t_c)
             });
+            let band = SETTLING_FRACTION * steady_force.norm();
+            let settling_time = contact.and_then(|t_c| {
+                // The start of the first run of in-band samples that lasts SETTLING_HOLD.
+                let mut start: Option<f64> = None;
+                for (t, e, truth) in pairs().filter(|(t, _, _)| *t >= t_c) {
+                    if (e - truth).norm() <= band {
+                        let s = *start.get_or_insert(t);
+                        if t - s >= SETTLING_HOLD {
+                            return Some(s - t_c);
+                        }
+                    } else {
+                        start = None;
+                    }
+                }
+                None
+            });
             MethodSummary {
                 method: spec.method.name(),
+                settling_time,
                 bandwidth: spec.method.has_bandwidth().then_some(spec.settings.bandwidth),
                 steady_bias: bias.iter().copied().collect(),
                 time_to_90,

@@ -140,7 +140,8 @@ fn study_writes_its_table_figures_and_records() {
     let dir = scratch("study");
     let (code, stdout, stderr) = am(&["study", "--seeds", "1", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{stderr}");
-    assert!(stdout.contains("| momentum |") && stdout.contains("simulations x 30 estimators"), "{stdout}");
+    assert!(stdout.contains("| momentum |") && stdout.contains("| kalman |"), "{stdout}");
+    assert!(stdout.contains("simulations x 32 estimators"), "{stdout}");
     let mut expected = vec!["study.csv", "study.md"];
     for stem in ["study_bandwidth", "study_model_error", "study_noise"] {
         expected.push(Box::leak(format!("{stem}.png").into_boxed_str()));
@@ -150,11 +151,22 @@ fn study_writes_its_table_figures_and_records() {
     assert_eq!(names(&dir), expected);
     let csv = std::fs::read_to_string(dir.join("study.csv")).unwrap();
     let header = csv.lines().next().unwrap();
-    for col in ["group", "noise_level", "method", "bandwidth", "rmse_total", "steady_bias_fx", "time_to_90"] {
+    for col in [
+        "group",
+        "noise_level",
+        "accelerometer",
+        "method",
+        "bandwidth",
+        "rmse_total",
+        "steady_bias_fx",
+        "time_to_90",
+        "settling_time",
+    ] {
         assert!(header.split(',').any(|h| h == col), "missing column {col} in {header}");
     }
-    // 13 simulations x 30 estimators, one record each
-    assert_eq!(csv.lines().count(), 1 + 13 * 30);
+    // 14 simulations (5 noise levels, 2 lags, the accelerometer, 6 model
+    // errors) x 32 estimators, one record each
+    assert_eq!(csv.lines().count(), 1 + 14 * 32);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

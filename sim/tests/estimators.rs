@@ -65,8 +65,10 @@ fn momentum_observer_beats_the_dynamic_estimate_under_realistic_noise() {
 fn without_noise_every_dynamic_method_reads_below_a_millinewton_in_free_flight() {
     let records = noise_records(0.0);
     // Measured peaks after 1 s: dynamic 0.21 mN, filtered <= 0.35 mN,
-    // momentum 0.77 uN, arm-only 0.03 mN, weighted 0.18 mN; static 433 mN.
-    for r in records.iter().filter(|r| r.method != "static") {
+    // momentum 0.77 uN, arm-only 0.03 mN, weighted 0.18 mN, Kalman 0.36 mN;
+    // static 433 mN. Not the smoother: it sees the contact coming (30 mN in
+    // the last samples before it), which is what a smoother is for.
+    for r in records.iter().filter(|r| r.method != "static" && r.method != "smoother") {
         assert!(
             r.free_flight_peak_after_1s < 1e-3,
             "{} ({:?} Hz, seed {}): {} N in free flight",

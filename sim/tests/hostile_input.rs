@@ -91,9 +91,15 @@ fn method() -> impl Strategy<Value = Method> {
 }
 
 proptest! {
-    // No regression files in the source tree: CI runs on a clean clone, and
-    // a failure prints its minimal input.
-    #![proptest_config(ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() })]
+    // A fixed seed, so that CI runs the same cases every time (eight runs
+    // with random seeds passed before it was fixed); no regression files in
+    // the source tree: a failure prints its minimal input.
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn the_log_reader_survives_random_bytes(bytes in prop::collection::vec(any::<u8>(), 0..2048), m in method()) {
@@ -141,8 +147,10 @@ proptest! {
             Ok(_) => {}
             Err(problems) => {
                 prop_assert!(!problems.is_empty());
-                prop_assert!(problems.iter().all(|p| p.contains("line") || p.contains("column") || p.contains("header")),
-                    "{problems:?}");
+                let located = |p: &String| {
+                    p.contains("line") || p.contains("column") || p.contains("header") || p.starts_with("stopped after")
+                };
+                prop_assert!(problems.iter().all(located), "{problems:?}");
             }
         }
         let text = with_field(spatial_log(), line, field, value);

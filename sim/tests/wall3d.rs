@@ -120,16 +120,21 @@ fn friction_shows_in_the_tangential_components_of_the_estimates() {
         let (_, smooth_error) = tangential_rms(&smooth, m);
         // Measured error / tangential RMS: dynamic 0.18 %, arm-only
         // 0.014 %, weighted 0.19 %, filtered 5.3 % and momentum 5.5 % (their
-        // 10 Hz lag); static 52 % (it ignores the sliding arm's dynamics).
+        // 10 Hz lag), Kalman 10.4 % (its 0.05 N/sqrt(s) force model is
+        // slower still), smoother 1.2 %; static 52 % (it ignores the
+        // sliding arm's dynamics).
         let bound = match name {
             "static" => continue,
             "dynamic-filtered" | "momentum" => 0.1,
+            "kalman" | "smoother" => 0.25,
             _ => 0.01,
         };
         assert!(error < bound * rough_truth, "{name}: tangential error {error} vs force {rough_truth}");
         // And no tangential force read where there is none (measured at
-        // most 0.24 mN, momentum).
-        assert!(smooth_error < 1e-3, "{name}: tangential reading {smooth_error} without friction");
+        // most 0.24 mN, momentum; the Kalman filter, whose slow force model
+        // trails the slide, 1.7 mN).
+        let quiet = if spec.method.is_kalman() { 5e-3 } else { 1e-3 };
+        assert!(smooth_error < quiet, "{name}: tangential reading {smooth_error} without friction");
     }
 }
 

@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::{builder::PossibleValuesParser, Args, Parser, Subcommand};
+use estimator::nalgebra::SVector;
 use estimator::{GeneratedModel, Resolution};
 use sim::methods::Method;
 use sim::params::Overrides;
@@ -39,6 +40,62 @@ struct ParamArgs {
 impl ParamArgs {
     fn overrides(&self) -> Result<Overrides, String> {
         Overrides::parse(&self.params, &self.param)
+    }
+}
+
+/// The Kalman filter's and the smoother's settings on the command line.
+#[derive(clap::Args)]
+struct KalmanArgs {
+    /// Kalman: standard deviation of the measured configuration [m, rad], one value for every
+    /// coordinate or one per speed (the attitude as a rotation vector); default: the realistic
+    /// set of the study (0.5 mm, 2 mrad, 0.44 mrad per joint).
+    #[arg(long, value_delimiter = ',')]
+    sigma_q: Option<Vec<f64>>,
+    /// Kalman: standard deviation of the measured speeds [m/s, rad/s], one value or one per speed;
+    /// default: 10 mm/s, 5 mrad/s, 50 mrad/s per joint.
+    #[arg(long, value_delimiter = ',')]
+    sigma_v: Option<Vec<f64>>,
+    /// Kalman: accelerometer noise per sample [m/s^2], used when the log has acc_* columns
+    /// (default: the TDK ICM-42688-P's 70 ug/sqrt(Hz) over the log's Nyquist band).
+    #[arg(long)]
+    sigma_acc: Option<f64>,
+    /// Kalman: estimate a common thrust-scale factor (thrust produced per unit commanded).
+    #[arg(long)]
+    estimate_thrust_scale: bool,
+    /// Kalman: the force's random-walk intensity [N/sqrt(s)]; larger follows contact faster and reads more noise.
+    #[arg(long, default_value_t = 0.05)]
+    force_rate: f64,
+}
+
+impl KalmanArgs {
+    /// The options for a model with `nv` speeds named `names`.
+    fn options<const NV: usize>(&self, names: &[&str]) -> Result<sim::methods::KalmanOptions<NV>, String> {
+        let vector = |flag: &str, values: &Option<Vec<f64>>| -> Result<Option<SVector<f64, NV>>, String> {
+            let Some(values) = values else { return Ok(None) };
+            let v: SVector<f64, NV> = match values.len() {
+                1 => SVector::repeat(values[0]),
+                n if n == NV => SVector::from_column_slice(values),
+                n => {
+                    return Err(format!("{flag}: {n} values given; give one, or one per speed ({})", names.join(", ")))
+                }
+            };
+            if let Some(bad) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+                return Err(format!("{flag}: every value must be finite and positive, got {bad}"));
+            }
+            Ok(Some(v))
+        };
+        for (flag, value) in [("--sigma-acc", self.sigma_acc.unwrap_or(1.0)), ("--force-rate", self.force_rate)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(format!("{flag}: must be finite and positive, got {value}"));
+            }
+        }
+        Ok(sim::methods::KalmanOptions {
+            sigma_q: vector("--sigma-q", &self.sigma_q)?,
+            sigma_v: vector("--sigma-v", &self.sigma_v)?,
+            sigma_acc: self.sigma_acc,
+            estimate_thrust_scale: self.estimate_thrust_scale,
+            force_rate: Some(self.force_rate),
+        })
     }
 }
 
@@ -80,6 +137,8 @@ enum Command {
         /// The largest force error [N] a resolved direction may carry.
         #[arg(long, default_value_t = Resolution::DEFAULT.force_noise)]
         force_noise: f64,
+        #[command(flatten)]
+        kalman: KalmanArgs,
         #[command(flatten)]
         params: ParamArgs,
         /// Log with columns t, the coordinates, the speeds and the inputs (by name); `-` for stdin.
@@ -210,6 +269,7 @@ fn sim_model<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize
 struct EstimateArgs<'a> {
     method: Method,
     bandwidth: f64,
+    kalman: &'a KalmanArgs,
     weights: &'a Option<Vec<f64>>,
     resolution: Resolution,
     overrides: Overrides,
@@ -238,7 +298,9 @@ fn estimate_model<
         Some(w) => Some(estimator::nalgebra::SVector::<f64, NV>::from_column_slice(w)),
         None => None,
     };
-    let settings = sim::methods::EstimatorSettings { bandwidth: args.bandwidth, weights, resolution: args.resolution };
+    let kalman = args.kalman.options::<NV>(&G::VELOCITIES)?;
+    let settings =
+        sim::methods::EstimatorSettings { bandwidth: args.bandwidth, weights, resolution: args.resolution, kalman };
     let model = args.overrides.model::<G, NQ, NV, NU, NF>()?;
     let origin = args.input.display().to_string();
     let reader: Box<dyn std::io::Read> = if origin == "-" {
@@ -302,7 +364,7 @@ fn study_model<
     println!(
         "\n{} simulations x {} estimators in {:.1} s on {} threads",
         cases.len(),
-        sim::study::specs::<NV>(None).len(),
+        sim::study::specs::<NV>(None, Default::default()).len(),
         started.elapsed().as_secs_f64(),
         rayon::current_num_threads()
     );
@@ -337,6 +399,7 @@ fn run(cli: Cli) -> Result<bool, String> {
             weights,
             generalized_force_noise,
             force_noise,
+            kalman,
             params,
             input,
             out,
@@ -352,6 +415,7 @@ fn run(cli: Cli) -> Result<bool, String> {
             let args = EstimateArgs {
                 method,
                 bandwidth,
+                kalman: &kalman,
                 weights: &weights,
                 resolution,
                 overrides: params.overrides()?,
