@@ -11,7 +11,8 @@ use std::cell::Cell;
 
 use estimator::nalgebra::SVector;
 use estimator::{
-    DynamicEstimator, FilteredDynamicEstimator, GeneratedModel, Model, MomentumObserver, StaticEstimator, Workspace,
+    DynamicEstimator, FilteredDynamicEstimator, ForceEstimator, GeneratedModel, KalmanFilter, KalmanSettings, Model,
+    MomentumObserver, StaticEstimator, Workspace,
 };
 
 struct Counting;
@@ -66,6 +67,8 @@ fn estimate_paths<
         let mut observer = MomentumObserver::new(model, 5.0).unwrap();
         let mut filtered = FilteredDynamicEstimator::new(model, 5.0).unwrap();
         let mut stat = StaticEstimator::new(model);
+        let mut kalman = G::Kalman::with_settings(model, KalmanSettings::defaults::<G, NQ, NU, NF>()).unwrap();
+        let acc = SVector::<f64, NF>::from_element(0.5);
         for k in 0..100 {
             let t = k as f64 * 1e-3;
             let qdk = qd * (1.0 + t);
@@ -77,6 +80,8 @@ fn estimate_paths<
             std::hint::black_box(observer.update(t, &q, &qdk, &u).unwrap().copied());
             std::hint::black_box(filtered.update(t, &q, &qdk, &u).unwrap().copied());
             std::hint::black_box(stat.update(t, &q, &qdk, &u).unwrap().copied());
+            std::hint::black_box(kalman.update_with_accelerometer(t, &q, &qdk, &u, Some(&acc)).unwrap().copied());
+            std::hint::black_box(kalman.update(t, &q, &qdk, &u).unwrap_err());
             std::hint::black_box(observer.update(t, &q, &qdk, &u).unwrap_err());
             std::hint::black_box(
                 estimator::compute_forward_dynamics(&model, &mut ws, &q, &qd, &u, &SVector::zeros()).unwrap(),
