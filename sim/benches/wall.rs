@@ -5,7 +5,10 @@
 //! default integrator (Rosenbrock-W) and the reference it replaced
 //! (Dormand-Prince 5(4)) on planar4's `wall` and spatial4's `wall3d`, and
 //! prints medians, the real-time factors and their ratio, with the
-//! simulation alone and with the CSV log.
+//! simulation alone and with the CSV log. Each runs twice: with all eight
+//! estimators, and with the six closed-form ones (the Kalman filter and
+//! its smoother left out), so the filter's own cost is a difference of
+//! two rows of the same run.
 //!
 //! A harness, not criterion: one spatial reference run takes over a
 //! second, and what matters is the ratio of two integrators run side by
@@ -38,11 +41,11 @@ fn median(x: &mut [f64]) -> f64 {
 fn time_once<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     sc: &Scenario<G, NQ, NV, NU, NF>,
     settings: Settings,
+    estimators: &[EstimatorSpec<NV>],
     timings: &mut Timings,
 ) {
     let start = Instant::now();
-    let run = sim::simulate::simulate_with(sc, &EstimatorSpec::all(sc.estimators), settings, |_| {})
-        .expect("the scenario runs");
+    let run = sim::simulate::simulate_with(sc, estimators, settings, |_| {}).expect("the scenario runs");
     let simulated = start.elapsed().as_secs_f64();
     let mut log = Vec::with_capacity(32 << 20);
     sim::log::write_csv::<G, NQ, NV, NU, NF>(&run, &mut log).expect("CSV into memory");
@@ -58,28 +61,43 @@ fn bench<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, co
 ) {
     let source = Source::load(name).unwrap();
     let sc = scenario::check::<G, NQ, NV, NU, NF>(&source, source.parse().unwrap(), &Default::default()).unwrap();
-    let (mut fast, mut reference) = (Timings::default(), Timings::default());
-    for _ in 0..rounds {
-        time_once(&sc, Settings::SIMULATION, &mut fast);
-        time_once(&sc, Settings::REFERENCE, &mut reference);
+    let every = EstimatorSpec::all(sc.estimators);
+    let closed_form: Vec<_> = every.iter().copied().filter(|e| !e.method.is_kalman()).collect();
+    for (set, estimators) in [("8", &every), ("6", &closed_form)] {
+        let (mut fast, mut reference) = (Timings::default(), Timings::default());
+        for _ in 0..rounds {
+            time_once(&sc, Settings::SIMULATION, estimators, &mut fast);
+            time_once(&sc, Settings::REFERENCE, estimators, &mut reference);
+        }
+        rows::<G, NQ, NV, NU, NF>(name, set, sc.duration, &mut fast, &mut reference);
     }
+}
+
+/// The two integrators' rows and their ratio.
+fn rows<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    name: &str,
+    set: &str,
+    duration: f64,
+    fast: &mut Timings,
+    reference: &mut Timings,
+) {
     let row = |label: &str, t: &mut Timings| {
         let (s, l) = (median(&mut t.simulate), median(&mut t.with_log));
         println!(
-            "{name:<7} {:<9} {label:<22} {:>7} {:>9.1} {:>7.0}x {:>9.1} {:>7.0}x",
+            "{name:<7} {:<9} {set:>4} {label:<22} {:>7} {:>9.1} {:>7.0}x {:>9.1} {:>7.0}x",
             G::NAME,
             t.steps,
             s * 1e3,
-            sc.duration / s,
+            duration / s,
             l * 1e3,
-            sc.duration / l
+            duration / l
         );
         (s, l)
     };
-    let (fs, fl) = row("Rosenbrock-W (default)", &mut fast);
-    let (rs, rl) = row("Dormand-Prince 5(4)", &mut reference);
+    let (fs, fl) = row("Rosenbrock-W (default)", fast);
+    let (rs, rl) = row("Dormand-Prince 5(4)", reference);
     println!(
-        "{name:<7} {:<9} {:<22} {:>7} {:>9} {:>7.1}x {:>9} {:>7.1}x",
+        "{name:<7} {:<9} {set:>4} {:<22} {:>7} {:>9} {:>7.1}x {:>9} {:>7.1}x",
         G::NAME,
         "speed-up",
         "",
@@ -92,10 +110,10 @@ fn bench<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, co
 
 fn main() {
     // `cargo bench` passes --bench; a filter argument is ignored.
-    println!("median of interleaved runs; {} s simulated, every estimator, 1 kHz log", 10);
+    println!("median of interleaved runs; {} s simulated, 1 kHz log, 8 estimators or the 6 closed-form ones", 10);
     println!(
-        "{:<7} {:<9} {:<22} {:>7} {:>9} {:>8} {:>9} {:>8}",
-        "scenario", "model", "integrator", "steps", "sim ms", "x real", "+CSV ms", "x real"
+        "{:<7} {:<9} {:>4} {:<22} {:>7} {:>9} {:>8} {:>9} {:>8}",
+        "scenario", "model", "est", "integrator", "steps", "sim ms", "x real", "+CSV ms", "x real"
     );
     bench::<Planar4, 7, 7, 4, 2>("wall", 11);
     bench::<Spatial4, 15, 14, 8, 3>("wall3d", 5);

@@ -192,10 +192,17 @@ pub struct Record {
     /// Largest |estimate| in free flight after the first second [N] (the
     /// true force is zero there).
     pub free_flight_peak_after_1s: f64,
+    /// RMSE in free flight from `LEARNED` on [N]: what is left once an
+    /// estimator that learns a model error (the Kalman filter's thrust
+    /// scale) has had time to.
+    pub rmse_free_flight_after_2s: f64,
 }
 
 /// Free flight counts from here for the peak, past the take-off transient [s].
 pub const FREE_FLIGHT_SETTLED: f64 = 1.0;
+
+/// Free flight counts from here for `rmse_free_flight_after_2s` [s].
+pub const LEARNED: f64 = 2.0;
 
 /// The estimators of every case: the methods without a bandwidth once, the
 /// two with one at every bandwidth; the Kalman filter and the smoother with
@@ -254,18 +261,17 @@ pub fn run_case<
     let summary = summarize(&sc.name, &run);
     let t_c = run.first_contact().unwrap_or(f64::INFINITY);
     let peaks = run.estimates.iter().map(|column| {
-        run.samples
-            .iter()
-            .zip(column)
-            .filter(|(s, _)| s.t >= FREE_FLIGHT_SETTLED && s.t < t_c)
-            .filter_map(|(_, e)| e.map(|e| e.force.norm()))
-            .fold(0.0, f64::max)
+        let free_flight = |from: f64| run.samples.iter().zip(column).filter(move |(s, _)| s.t >= from && s.t < t_c);
+        let peak = free_flight(FREE_FLIGHT_SETTLED).filter_map(|(_, e)| e.map(|e| e.force.norm())).fold(0.0, f64::max);
+        let squares: Vec<f64> =
+            free_flight(LEARNED).filter_map(|(s, e)| e.map(|e| (e.force - s.force).norm_squared())).collect();
+        (peak, (squares.iter().sum::<f64>() / squares.len() as f64).sqrt())
     });
     Ok(summary
         .methods
         .iter()
         .zip(peaks)
-        .map(|(m, free_flight_peak_after_1s)| Record {
+        .map(|(m, (free_flight_peak_after_1s, rmse_free_flight_after_2s))| Record {
             case: case.clone(),
             method: m.method,
             bandwidth: m.bandwidth,
@@ -278,6 +284,7 @@ pub fn run_case<
             time_to_90: m.time_to_90,
             settling_time: m.settling_time,
             free_flight_peak_after_1s,
+            rmse_free_flight_after_2s,
         })
         .collect())
 }

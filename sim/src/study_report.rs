@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use crate::methods::Method;
 use crate::plot::{legend, mesh, method_color, register_font, style};
 use crate::study::{
-    best_bandwidth, mean, selects, Record, BANDWIDTHS, MODEL_ERRORS, NOISE_LEVELS, REALISTIC, ROTOR_LAG,
+    best_bandwidth, mean, selects, Record, BANDWIDTHS, LEARNED, MODEL_ERRORS, NOISE_LEVELS, REALISTIC, ROTOR_LAG,
 };
 use crate::{atomic, log};
 
@@ -45,7 +45,11 @@ pub fn write_csv(records: &[Record], axes: &[&str], path: &Path) -> Result<(), S
         .map(|s| s.to_string())
         .collect();
         header.extend(axes.iter().map(|a| format!("steady_bias_{a}")));
-        header.extend(["time_to_90", "settling_time", "free_flight_peak_after_1s"].iter().map(|s| s.to_string()));
+        header.extend(
+            ["time_to_90", "settling_time", "free_flight_peak_after_1s", "rmse_free_flight_after_2s"]
+                .iter()
+                .map(|s| s.to_string()),
+        );
         w.write_record(&header)?;
         let mut buf = ryu::Buffer::new();
         for r in records {
@@ -70,6 +74,7 @@ pub fn write_csv(records: &[Record], axes: &[&str], path: &Path) -> Result<(), S
             fields.push(optional(r.time_to_90, &mut buf));
             fields.push(optional(r.settling_time, &mut buf));
             fields.push(log::format_f64(&mut buf, r.free_flight_peak_after_1s).to_string());
+            fields.push(log::format_f64(&mut buf, r.rmse_free_flight_after_2s).to_string());
             w.write_record(&fields)?;
         }
         w.flush()?;
@@ -157,24 +162,29 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
         }
     }
 
-    writeln!(s, "\nSteady-contact bias |mean estimate - mean true force| [N] (the true force is about 0.15 N) when the simulated truth differs from the model the estimators use (noise-free, one seed):\n").unwrap();
-    write!(s, "| method |").unwrap();
-    for (name, ..) in MODEL_ERRORS {
-        write!(s, " {name} |").unwrap();
-    }
-    writeln!(s).unwrap();
-    writeln!(s, "|---|{}", "---:|".repeat(MODEL_ERRORS.len())).unwrap();
+    // One row per method, one column per model error of the truth.
     let bw0 = best_bandwidth(records, 0.0);
-    for method in Method::ALL {
-        write!(s, "| {} |", label(method, bw0)).unwrap();
+    let model_error_table = |s: &mut String, caption: &str, metric: Metric| {
+        writeln!(s, "\n{caption}\n").unwrap();
+        write!(s, "| method |").unwrap();
         for (name, ..) in MODEL_ERRORS {
-            let keep = |r: &Record| {
-                r.case.condition == name && r.method == method.name() && r.bandwidth.is_none_or(|b| b == bw0)
-            };
-            write!(s, " {:.2e} |", mean(records, keep, |r| r.steady_bias)).unwrap();
+            write!(s, " {name} |").unwrap();
         }
         writeln!(s).unwrap();
-    }
+        writeln!(s, "|---|{}", "---:|".repeat(MODEL_ERRORS.len())).unwrap();
+        for method in Method::ALL {
+            write!(s, "| {} |", label(method, bw0)).unwrap();
+            for (name, ..) in MODEL_ERRORS {
+                let keep = |r: &Record| {
+                    r.case.condition == name && r.method == method.name() && r.bandwidth.is_none_or(|b| b == bw0)
+                };
+                write!(s, " {:.2e} |", mean(records, keep, metric)).unwrap();
+            }
+            writeln!(s).unwrap();
+        }
+    };
+    model_error_table(&mut s, "Steady-contact bias |mean estimate - mean true force| [N] (the true force is about 0.15 N) when the simulated truth differs from the model the estimators use (noise-free, one seed):", |r| r.steady_bias);
+    model_error_table(&mut s, &format!("Free-flight RMSE [N] from {LEARNED} s to first contact under the same model errors (what is left once the Kalman filter has learned the thrust scale):"), |r| r.rmse_free_flight_after_2s);
 
     let lag_ms = ROTOR_LAG * 1e3;
     writeln!(s, "\nWhole-run RMSE [N] without and with a {lag_ms} ms first-order rotor lag (the estimators see the commanded thrust), mean over {seeds} seeds, bandwidths as above:\n").unwrap();
