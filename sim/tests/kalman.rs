@@ -42,7 +42,8 @@ fn metric(records: &[Record], method: &str, bandwidth: Option<f64>, metric: impl
 #[test]
 fn at_realistic_noise_the_filter_beats_the_best_observer_threefold_and_settles() {
     let noise = records(|c| c.group == "noise" && c.noise_level == REALISTIC);
-    let bw = Some(best_bandwidth(&noise, REALISTIC));
+    let best = best_bandwidth(&noise, REALISTIC);
+    let bw = Some(best);
     for (phase, m) in
         [("free flight", (|r: &Record| r.rmse_free_flight) as fn(&Record) -> f64), ("steady", |r| r.rmse_steady)]
     {
@@ -50,7 +51,7 @@ fn at_realistic_noise_the_filter_beats_the_best_observer_threefold_and_settles()
         let observer = metric(&noise, "momentum", bw, m);
         // Measured: free flight 8.05 mN against 42.4 mN, steady 4.40 mN
         // against 41.6 mN (the observer at 1 Hz).
-        println!("{phase}: kalman {kalman:.3e} N, momentum ({} Hz) {observer:.3e} N", bw.unwrap());
+        println!("{phase}: kalman {kalman:.3e} N, momentum ({} Hz) {observer:.3e} N", best);
         assert!(kalman <= observer / 3.0, "{phase}: kalman {kalman} N vs momentum {observer} N at {bw:?} Hz");
     }
     for &seed in &SEEDS {
