@@ -630,12 +630,21 @@ impl<
         validate::result("filter_model", dr_dq.as_slice())?;
         validate::result("filter_model", dr_dv.as_slice())?;
         let chol = m.cholesky().ok_or(Error::NonFiniteResult { function: "filter_model", index: 0 })?;
+        // M^-1 [dr/dq, dr/dv, J_EE^T, thrust / s], every right-hand side at
+        // once and transposed (one row each), so that the substitutions run
+        // down contiguous columns of length NX.
+        let mut rhs = SMatrix::<f64, NX, NV>::zeros();
+        rhs.fixed_view_mut::<NV, NV>(0, 0).copy_from(&dr_dq.transpose());
+        rhs.fixed_view_mut::<NV, NV>(NV, 0).copy_from(&dr_dv.transpose());
+        rhs.fixed_view_mut::<NF, NV>(2 * NV, 0).copy_from(&j_ee);
+        rhs.fixed_view_mut::<1, NV>(2 * NV + NF, 0).copy_from(&(thrust / s).transpose());
+        solve_transposed(&chol.l(), &mut rhs);
         Ok(Linearization {
             vd,
-            f_vq: chol.solve(&dr_dq),
-            f_vv: chol.solve(&dr_dv),
-            f_vf: chol.solve(&j_ee.transpose()),
-            f_vs: chol.solve(&(thrust / s)),
+            f_vq: rhs.fixed_view::<NV, NV>(0, 0).transpose(),
+            f_vv: rhs.fixed_view::<NV, NV>(NV, 0).transpose(),
+            f_vf: rhs.fixed_view::<NF, NV>(2 * NV, 0).transpose(),
+            f_vs: rhs.fixed_view::<1, NV>(2 * NV + NF, 0).transpose(),
             j_ee,
         })
     }
@@ -727,15 +736,22 @@ fn transition<const NV: usize, const NF: usize, const NX: usize>(
     dt: f64,
     spatial: bool,
 ) -> SMatrix<f64, NX, NX> {
-    let mut a_inv = SMatrix::<f64, NV, NV>::identity();
-    if spatial {
+    // A^-1 is the identity but for a spatial base's attitude block: apply
+    // that 3 x 3 block alone instead of NV x NV products.
+    let a3_inv = if spatial {
         // The attitude error follows dtheta' = -w x dtheta + dw, w the body
         // rate at speed indices 3..6.
         let w = Vector3::new(v[3], v[4], v[5]) * dt;
         let a = Matrix3::new(1.0, -w[2], w[1], w[2], 1.0, -w[0], -w[1], w[0], 1.0);
-        a_inv.fixed_view_mut::<3, 3>(3, 3).copy_from(&a.try_inverse().unwrap_or_else(Matrix3::identity));
+        Some(a.try_inverse().unwrap_or_else(Matrix3::identity))
+    } else {
+        None
+    };
+    let mut f_vq_a = lin.f_vq;
+    if let Some(a) = a3_inv {
+        let columns = f_vq_a.fixed_columns::<3>(3) * a;
+        f_vq_a.fixed_columns_mut::<3>(3).copy_from(&columns);
     }
-    let f_vq_a = lin.f_vq * a_inv;
     let schur = SMatrix::<f64, NV, NV>::identity() - lin.f_vv * dt - f_vq_a * (dt * dt);
     let w = Lu::new(schur).inverse();
     let phi_vq = w * f_vq_a * dt;
@@ -743,10 +759,17 @@ fn transition<const NV: usize, const NF: usize, const NX: usize>(
     let phi_vs = w * lin.f_vs * dt;
     let mut phi = SMatrix::<f64, NX, NX>::identity();
     let (iv, i_f, is) = (NV, 2 * NV, 2 * NV + NF);
-    phi.fixed_view_mut::<NV, NV>(0, 0).copy_from(&(a_inv + a_inv * phi_vq * dt));
-    phi.fixed_view_mut::<NV, NV>(0, iv).copy_from(&(a_inv * w * dt));
-    phi.fixed_view_mut::<NV, NF>(0, i_f).copy_from(&(a_inv * phi_vf * dt));
-    phi.fixed_view_mut::<NV, 1>(0, is).copy_from(&(a_inv * phi_vs * dt));
+    // The q rows, [I + phi_vq dt, w dt, phi_vf dt, phi_vs dt], then A^-1 on the left.
+    let mut q_rows = SMatrix::<f64, NV, NX>::zeros();
+    q_rows.fixed_view_mut::<NV, NV>(0, 0).copy_from(&(SMatrix::<f64, NV, NV>::identity() + phi_vq * dt));
+    q_rows.fixed_view_mut::<NV, NV>(0, iv).copy_from(&(w * dt));
+    q_rows.fixed_view_mut::<NV, NF>(0, i_f).copy_from(&(phi_vf * dt));
+    q_rows.fixed_view_mut::<NV, 1>(0, is).copy_from(&(phi_vs * dt));
+    if let Some(a) = a3_inv {
+        let rows = a * q_rows.fixed_rows::<3>(3);
+        q_rows.fixed_rows_mut::<3>(3).copy_from(&rows);
+    }
+    phi.fixed_rows_mut::<NV>(0).copy_from(&q_rows);
     phi.fixed_view_mut::<NV, NV>(iv, 0).copy_from(&phi_vq);
     phi.fixed_view_mut::<NV, NV>(iv, iv).copy_from(&w);
     phi.fixed_view_mut::<NV, NF>(iv, i_f).copy_from(&phi_vf);
@@ -801,6 +824,28 @@ fn mirror_lower_columns<const NV: usize, const NX: usize>(p: &mut SMatrix<f64, N
         for i in 0..(2 * NV) {
             p[(i, j)] = p[(j, i)];
         }
+    }
+}
+
+/// Solves L L^T X = B for every right-hand side at once, given B^T (one
+/// right-hand side per row) and overwriting it with X^T: row i of X is a
+/// column of X^T, so both substitutions are axpys down contiguous columns.
+/// Several times faster than nalgebra's column-by-column `Cholesky::solve`
+/// on 14 x 14 with 32 right-hand sides (spatial4's linearisation).
+fn solve_transposed<const N: usize, const K: usize>(l: &SMatrix<f64, N, N>, xt: &mut SMatrix<f64, K, N>) {
+    for i in 0..N {
+        for j in 0..i {
+            let (done, mut rest) = xt.columns_range_pair_mut(j, i);
+            rest.column_mut(0).axpy(-l[(i, j)], &done.column(0), 1.0);
+        }
+        xt.column_mut(i).scale_mut(1.0 / l[(i, i)]);
+    }
+    for i in (0..N).rev() {
+        for j in (i + 1)..N {
+            let (mut target, source) = xt.columns_range_pair_mut(i, j);
+            target.column_mut(0).axpy(-l[(j, i)], &source.column(0), 1.0);
+        }
+        xt.column_mut(i).scale_mut(1.0 / l[(i, i)]);
     }
 }
 
