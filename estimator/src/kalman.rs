@@ -422,8 +422,10 @@ impl<
 
         #[cfg(feature = "std")]
         if let Some(record) = record {
-            // The smoother's gain C = P+ Phi^T (P-)^-1 for the previous sample.
-            let phi_plus = phi * prev.p;
+            // The smoother's gain C = P+ Phi^T (P-)^-1 for the previous
+            // sample: C^T = (P-)^-1 (Phi P+), so C is the transposed solve
+            // of (Phi P+)^T = P+ Phi^T.
+            let mut gain = prev.p * phi.transpose();
             // States held fixed (the thrust scale when not estimated, the
             // bias without an accelerometer) have zero variance: their rows
             // of the gain are zero, so solve with a unit there.
@@ -433,10 +435,10 @@ impl<
                     definite[(i, i)] = 1.0;
                 }
             }
-            let gain = match definite.cholesky() {
-                Some(c) => c.solve(&phi_plus).transpose(),
+            match definite.cholesky() {
+                Some(c) => solve_transposed(&c.l(), &mut gain),
                 None => return Err(Error::FilterDiverged { at: t }),
-            };
+            }
             *record = Some(Step { predicted: (q_next, v_next, f_next, s_next, b_next), gain });
         }
         let prev_streak = prev.streak;
