@@ -22,7 +22,15 @@ use std::{env, fs, process};
 ///   sin(x) from its cos(x), so gcc can no longer merge them into one
 ///   sincos call. Without threading all five pairs of planar4 merge
 ///   (measured: dynamic estimate 99 -> 95 ns, static 68 -> 64 ns, gcc 12).
-const C_FLAGS: &[&str] = &["-fno-math-errno", "-fno-thread-jumps"];
+/// * -fno-tree-pre -fno-code-hoisting: partial redundancy elimination has
+///   nothing left to find in CasADi's output (it is common-subexpression
+///   eliminated already) and is superlinear in a function's size: it took
+///   53 of gcc's 79 s on spatial4's 2.2 MB, most of it in the Kalman
+///   filter's 45,660-instruction model. Without the pass: 16-27 s. Cost at
+///   run time, by callgrind: 0.4 % more instructions over a probe of the
+///   Kalman, observer and dynamic updates (planar4 observer +2.8 %,
+///   dynamic estimate +2.0 %, spatial4 filter model -0.3 %).
+const C_FLAGS: &[&str] = &["-fno-math-errno", "-fno-thread-jumps", "-fno-tree-pre", "-fno-code-hoisting"];
 /// The generated code always has these: unused work-array arguments and
 /// parameters a term does not depend on.
 const C_WARNINGS: &[&str] = &["-Wall", "-Wno-unused-parameter", "-Wno-unused-variable"];
@@ -51,7 +59,10 @@ fn main() {
     let registry_text = read(&registry);
     let models = discover(&generated);
     let mut build = cc::Build::new();
-    build.opt_level(C_OPT_LEVEL).warnings(false);
+    // No debug information for the generated C: it is straight-line code
+    // nobody steps through (symbols stay for profilers), and -g doubled
+    // gcc's time on spatial4.
+    build.opt_level(C_OPT_LEVEL).debug(false).warnings(false);
     for flag in C_FLAGS.iter().chain(C_WARNINGS) {
         build.flag_if_supported(flag);
     }
