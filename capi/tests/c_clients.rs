@@ -27,9 +27,12 @@ fn capi() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// libam.a of the test's own profile, built now: `cargo test` builds the
-/// crate's rlib for the tests, not its staticlib, so a libam.a left by an
-/// earlier build could be stale.
+/// libam.a of the test's own profile, brought up to date now, so that one
+/// left by an earlier build is never linked stale. `--workspace` resolves
+/// features as `cargo test --workspace` does (nalgebra's, from the
+/// simulator's dependencies), so the build reuses the test build's
+/// artifacts; `-p am-capi` alone would rebuild the estimator and its
+/// generated C under other features (96 s in CI).
 fn library() -> PathBuf {
     static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     BUILT
@@ -37,14 +40,14 @@ fn library() -> PathBuf {
             let exe = std::env::current_exe().unwrap();
             let profile_dir = exe.parent().and_then(Path::parent).unwrap().to_path_buf();
             let mut cargo = Command::new(env!("CARGO"));
-            cargo.args(["build", "-p", "am-capi", "--lib"]).current_dir(capi());
+            cargo.args(["build", "--workspace", "--lib"]).current_dir(capi());
             if profile_dir.file_name().is_some_and(|p| p == "release") {
                 cargo.arg("--release");
             }
             let status = cargo.status().expect("cargo runs");
-            assert!(status.success(), "cargo build -p am-capi failed");
+            assert!(status.success(), "cargo build --workspace --lib failed");
             let lib = profile_dir.join("libam.a");
-            assert!(lib.is_file(), "{} is missing after cargo build -p am-capi", lib.display());
+            assert!(lib.is_file(), "{} is missing after cargo build --workspace --lib", lib.display());
             lib
         })
         .clone()
