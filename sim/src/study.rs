@@ -194,7 +194,7 @@ pub struct Record {
     pub free_flight_peak_after_1s: f64,
     /// RMSE in free flight from `LEARNED` on [N]: what is left once an
     /// estimator that learns a model error (the Kalman filter's thrust
-    /// scale) has had time to.
+    /// scale) has had time to; NaN when first contact comes before then.
     pub rmse_free_flight_after_2s: f64,
 }
 

@@ -16,8 +16,9 @@ use estimator::{GeneratedModel, InputKind};
 use sim::methods::Method;
 use sim::scenario::{self, Source};
 
-/// A 0.6 s hover-and-drift scenario for model `G`: the base held at its
-/// start, tendons slightly pulled, realistic noise, an ICM-42688-P.
+/// A 0.6 s scenario for model `G`: the base flies from rest towards a
+/// point near its start, tendons slightly pulled, realistic noise, an
+/// ICM-42688-P.
 fn scenario_text<
     G: GeneratedModel<NQ, NV, NU, NF>,
     const NQ: usize,
@@ -35,13 +36,14 @@ fn scenario_text<
     }
     format!(
         "model = \"{}\"\ndescription = \"every-model replay\"\nduration = 0.6\ncontrol_rate = 1000.0\nseed = 7\n\n[initial]\nq = [{}]\n\n[reference]\nposition = [{position}]\n\n\
-         [tendons]\ntension = [{}]\n\n[noise]\nq = [{}]\nv = [{}]\naccelerometer_density = 6.86e-4\n\
+         [tendons]\ntension = [{}]\n\n[noise]\nq = [{}]\nv = [{}]\naccelerometer_density = {:e}\n\
          accelerometer_bias = [{}]\n",
         G::NAME,
         list(&q0),
         list(&vec![0.5; tendons]),
         list(q.as_slice()),
         list(v.as_slice()),
+        sim::scenario::Accelerometer::<1>::ICM42688P_DENSITY,
         list(&vec![0.05; NF]),
     )
 }
