@@ -67,8 +67,6 @@ pub mod manifold;
 mod model;
 mod observer;
 mod pinv;
-#[cfg(feature = "std")]
-mod smoother;
 #[doc(hidden)]
 pub mod spec;
 pub mod structure;
@@ -86,14 +84,14 @@ pub use kalman::{
     specific_force, KalmanEstimator, KalmanFilter, KalmanSettings, DIVERGENCE_NIS, DIVERGENCE_SAMPLES, JUMP_CALM_NIS,
     JUMP_CALM_SAMPLES, JUMP_EVENT_SAMPLES,
 };
+#[cfg(feature = "std")]
+pub use kalman::{SampleError, SmootherSample};
 pub use model::{
     Constraint, GeneratedModel, InputKind, InputSpec, Model, ParameterSpec, Parameters, Resolution, Workspace,
     DEFAULT_PINV_RCOND,
 };
 pub use observer::MomentumObserver;
 pub use pinv::Estimate;
-#[cfg(feature = "std")]
-pub use smoother::{SampleError, SmootherSample};
 pub use terms::{
     compute_beta, compute_configuration_rate_matrix, compute_coriolis, compute_coriolis_matrix, compute_damping_matrix,
     compute_dynamics, compute_ee_jacobian, compute_ee_position, compute_ee_state, compute_forward_dynamics,

@@ -1,8 +1,8 @@
 //! The offline Rauch-Tung-Striebel smoother over the Kalman filter: for
 //! post-flight analysis, where every sample of a log is known at once.
 //!
-//! Forward, the filter runs as on the flight path and records, per sample,
-//! its prediction x-_k and the smoother gain of the sample before,
+//! Forward, the filter runs as on the flight path; a recorder keeps, per
+//! sample, its prediction x-_k and the smoother gain of the sample before,
 //! C_{k-1} = P+_{k-1} Phi^T (P-_k)^-1 (a Cholesky solve, no inverse).
 //! Backward, from the last sample, x^s_k = x+_k (+) C_k (x^s_{k+1} (-) x-_{k+1}),
 //! differences taken in the error state (the attitude as a rotation vector).
@@ -14,9 +14,11 @@
 
 use std::vec::Vec;
 
-use nalgebra::SVector;
+use nalgebra::{SMatrix, SVector};
 
-use crate::kalman::{KalmanEstimator, KalmanSettings, Step};
+use super::linalg::solve_transposed;
+use super::state::Nominal;
+use super::{KalmanEstimator, KalmanSettings, Prediction, Recorder};
 use crate::{Error, Estimate, GeneratedModel, Model};
 
 /// One sample of a log for the smoother: time [s], measured q and v, the
@@ -53,8 +55,43 @@ impl std::fmt::Display for SampleError {
 
 impl std::error::Error for SampleError {}
 
-type Nominal<const NQ: usize, const NV: usize, const NF: usize> =
-    (SVector<f64, NQ>, SVector<f64, NV>, SVector<f64, NF>, f64, SVector<f64, NF>);
+/// What the backward pass needs of one forward step.
+struct Step<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
+    /// The prediction to this sample, before its update.
+    predicted: Nominal<NQ, NV, NF>,
+    /// The smoother gain C = P+_prev Phi^T (P-)^-1 of the previous sample.
+    gain: SMatrix<f64, NX, NX>,
+}
+
+/// Records the gain of every prediction the filter makes.
+struct GainRecorder<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
+    step: Option<Step<NQ, NV, NF, NX>>,
+}
+
+impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Recorder<NQ, NV, NF, NX>
+    for GainRecorder<NQ, NV, NF, NX>
+{
+    fn predicted(&mut self, t: f64, prediction: &Prediction<'_, NQ, NV, NF, NX>) -> Result<(), Error> {
+        // C^T = (P-)^-1 (Phi P+), so C is the transposed solve of
+        // (Phi P+)^T = P+ Phi^T.
+        let mut gain = prediction.prior * prediction.phi.transpose();
+        // States held fixed (the thrust scale when not estimated, the bias
+        // without an accelerometer) have zero variance: their rows of the
+        // gain are zero, so solve with a unit there.
+        let mut definite = *prediction.covariance;
+        for i in 0..NX {
+            if definite[(i, i)] == 0.0 {
+                definite[(i, i)] = 1.0;
+            }
+        }
+        match definite.cholesky() {
+            Some(c) => solve_transposed(&c.l(), &mut gain),
+            None => return Err(Error::FilterDiverged { at: t }),
+        }
+        self.step = Some(Step { predicted: prediction.x, gain });
+        Ok(())
+    }
+}
 
 /// See the module documentation; reached through `KalmanFilter::smooth`.
 pub(crate) fn smooth<
@@ -75,21 +112,22 @@ pub(crate) fn smooth<
     let mut filtered: Vec<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>> = Vec::with_capacity(n);
     let mut steps: Vec<Option<Step<NQ, NV, NF, NX>>> = Vec::with_capacity(n);
     for (index, sample) in samples.iter().enumerate() {
-        let mut step = None;
-        let estimate = match filter.step_recording(sample, &mut step) {
-            Ok(e) => e,
+        let mut recorder = GainRecorder { step: None };
+        let estimate = match filter.step(sample.t, &sample.q, &sample.v, &sample.u, sample.acc.as_ref(), &mut recorder)
+        {
+            Ok(e) => e.copied(),
             // A divergence restarts the filter there; the backward pass
             // does not smooth across the break.
             Err(Error::FilterDiverged { .. }) => {
                 filter.reset();
-                step = None;
+                recorder.step = None;
                 None
             }
             Err(error) => return Err(SampleError { sample: index, error }),
         };
-        steps.push(step);
-        filtered.push(match (estimate, filter.filtered()) {
-            (Some(e), Some((x, _))) => Some((x, e)),
+        steps.push(recorder.step);
+        filtered.push(match (estimate, filter.nominal()) {
+            (Some(e), Some(x)) => Some((x, e)),
             _ => None,
         });
     }
@@ -101,30 +139,15 @@ pub(crate) fn smooth<
         else {
             continue;
         };
-        let predicted = &step.predicted;
-        let mut d = SVector::<f64, NX>::zeros();
-        let dq = crate::manifold::difference::<G, NQ, NV, NU, NF>(&predicted.0, &next.0);
-        d.fixed_rows_mut::<NV>(0).copy_from(&dq);
-        d.fixed_rows_mut::<NV>(NV).copy_from(&(next.1 - predicted.1));
-        d.fixed_rows_mut::<NF>(2 * NV).copy_from(&(next.2 - predicted.2));
-        d[2 * NV + NF] = next.3 - predicted.3;
-        d.fixed_rows_mut::<NF>(2 * NV + NF + 1).copy_from(&(next.4 - predicted.4));
-        let c = step.gain * d;
-        let q = crate::manifold::integrate::<G, NQ, NV, NU, NF>(&xf.0, &c.fixed_rows::<NV>(0).into_owned(), 1.0);
-        smoothed[k] = Some((
-            q,
-            xf.1 + c.fixed_rows::<NV>(NV),
-            xf.2 + c.fixed_rows::<NF>(2 * NV),
-            xf.3 + c[2 * NV + NF],
-            xf.4 + c.fixed_rows::<NF>(2 * NV + NF + 1),
-        ));
+        let d: SVector<f64, NX> = next.minus::<G, NU, NX>(&step.predicted);
+        smoothed[k] = Some(xf.plus::<G, NU, NX>(&(step.gain * d)));
     }
     // The filter's conditioning and resolution, the smoothed force.
     Ok(filtered
         .iter()
         .zip(&smoothed)
         .map(|(f, s)| match (f, s) {
-            (Some((_, e)), Some(x)) => Some(Estimate { force: x.2, ..*e }),
+            (Some((_, e)), Some(x)) => Some(Estimate { force: x.f, ..*e }),
             _ => None,
         })
         .collect())

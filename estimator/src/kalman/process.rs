@@ -1,0 +1,215 @@
+//! The process model: the generated forward dynamics and its Jacobians at
+//! one state ([`linearize`]), the linearly implicit Euler step's transition
+//! matrix ([`transition`]) and the covariance's propagation through it
+//! ([`propagate_covariance`]).
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+use super::linalg::{mirror_lower_columns, solve_transposed, Lu};
+use super::settings::KalmanSettings;
+use super::state::Layout;
+use crate::spec::FunctionId;
+use crate::{validate, Error, GeneratedModel, InputKind, Model, Parameters};
+
+/// The process model at one state: v' and its error-state Jacobian rows.
+pub(crate) struct Linearization<const NV: usize, const NF: usize> {
+    pub(crate) vd: SVector<f64, NV>,
+    /// dv'/d(dq), dv'/dv, dv'/df, dv'/ds.
+    pub(crate) f_vq: SMatrix<f64, NV, NV>,
+    pub(crate) f_vv: SMatrix<f64, NV, NV>,
+    pub(crate) f_vf: SMatrix<f64, NV, NF>,
+    pub(crate) f_vs: SVector<f64, NV>,
+    /// J_EE at the state (its Gram matrix conditions the force).
+    pub(crate) j_ee: SMatrix<f64, NF, NV>,
+}
+
+/// The process model and its Jacobians at (q, v) with input u (thrusts
+/// scaled by s) and force f. `NX` sizes the stacked right-hand sides (at
+/// least 2 NV + NF + 1; the filter's error-state dimension).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn linearize<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+    const NX: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    work: &mut G::FilterWork,
+    q: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
+    u: &SVector<f64, NU>,
+    f: &SVector<f64, NF>,
+    s: f64,
+) -> Result<Linearization<NV, NF>, Error> {
+    let mut scaled = *u;
+    for (i, spec) in G::INPUTS.iter().enumerate() {
+        if spec.kind == InputKind::Thrust {
+            scaled[i] *= s;
+        }
+    }
+    let (mut vd, mut m, mut dr_dq, mut dr_dv, mut j_ee, mut thrust) = (
+        SVector::<f64, NV>::zeros(),
+        SMatrix::<f64, NV, NV>::zeros(),
+        SMatrix::<f64, NV, NV>::zeros(),
+        SMatrix::<f64, NV, NV>::zeros(),
+        SMatrix::<f64, NF, NV>::zeros(),
+        SVector::<f64, NV>::zeros(),
+    );
+    G::function(FunctionId::FilterModel).call(
+        work,
+        [q.as_slice(), v.as_slice(), scaled.as_slice(), f.as_slice(), model.params().as_slice()],
+        [
+            vd.as_mut_slice(),
+            m.as_mut_slice(),
+            dr_dq.as_mut_slice(),
+            dr_dv.as_mut_slice(),
+            j_ee.as_mut_slice(),
+            thrust.as_mut_slice(),
+        ],
+    )?;
+    validate::result("filter_model", vd.as_slice())?;
+    validate::result("filter_model", dr_dq.as_slice())?;
+    validate::result("filter_model", dr_dv.as_slice())?;
+    let chol = m.cholesky().ok_or(Error::NonFiniteResult { function: "filter_model", index: 0 })?;
+    // M^-1 [dr/dq, dr/dv, J_EE^T, thrust / s], every right-hand side at
+    // once and transposed (one row each), so that the substitutions run
+    // down contiguous columns of length NX.
+    let mut rhs = SMatrix::<f64, NX, NV>::zeros();
+    rhs.fixed_view_mut::<NV, NV>(0, 0).copy_from(&dr_dq.transpose());
+    rhs.fixed_view_mut::<NV, NV>(NV, 0).copy_from(&dr_dv.transpose());
+    rhs.fixed_view_mut::<NF, NV>(2 * NV, 0).copy_from(&j_ee);
+    rhs.fixed_view_mut::<1, NV>(2 * NV + NF, 0).copy_from(&(thrust / s).transpose());
+    solve_transposed(&chol.l(), &mut rhs);
+    Ok(Linearization {
+        vd,
+        f_vq: rhs.fixed_view::<NV, NV>(0, 0).transpose(),
+        f_vv: rhs.fixed_view::<NV, NV>(NV, 0).transpose(),
+        f_vf: rhs.fixed_view::<NF, NV>(2 * NV, 0).transpose(),
+        f_vs: rhs.fixed_view::<1, NV>(2 * NV + NF, 0).transpose(),
+        j_ee,
+    })
+}
+
+/// The linearly implicit Euler step's transition matrix Phi = (I - dt F)^-1,
+/// formed by block elimination: F = [[Fqq, I, 0], [F_vq, F_vv, F_v(f, s)],
+/// [0, 0, 0]] with Fqq = -[w]x on a spatial attitude (zero elsewhere), so
+/// with A = I - dt Fqq and the NV x NV Schur complement
+/// S = I - dt F_vv - dt^2 F_vq A^-1, W = S^-1:
+///
+/// ```text
+/// Phi_vq = dt W F_vq A^-1   Phi_vv = W          Phi_v(f,s) = dt W F_v(f,s)
+/// Phi_qq = A^-1 + dt A^-1 Phi_vq   Phi_qv = dt A^-1 W   Phi_q(f,s) = dt A^-1 Phi_v(f,s)
+/// ```
+///
+/// and identity on f, s and b. Explicit, so that P- = Phi P Phi^T is two
+/// matrix products (nalgebra's, far faster than column-by-column solves).
+pub(crate) fn transition<const NV: usize, const NF: usize, const NX: usize>(
+    lin: &Linearization<NV, NF>,
+    v: &SVector<f64, NV>,
+    dt: f64,
+    spatial: bool,
+) -> SMatrix<f64, NX, NX> {
+    // A^-1 is the identity but for a spatial base's attitude block: apply
+    // that 3 x 3 block alone instead of NV x NV products.
+    let a3_inv = if spatial {
+        // The attitude error follows dtheta' = -w x dtheta + dw, w the body
+        // rate at speed indices 3..6.
+        let w = Vector3::new(v[3], v[4], v[5]) * dt;
+        let a = Matrix3::new(1.0, -w[2], w[1], w[2], 1.0, -w[0], -w[1], w[0], 1.0);
+        Some(a.try_inverse().unwrap_or_else(Matrix3::identity))
+    } else {
+        None
+    };
+    let mut f_vq_a = lin.f_vq;
+    if let Some(a) = a3_inv {
+        let columns = f_vq_a.fixed_columns::<3>(3) * a;
+        f_vq_a.fixed_columns_mut::<3>(3).copy_from(&columns);
+    }
+    let schur = SMatrix::<f64, NV, NV>::identity() - lin.f_vv * dt - f_vq_a * (dt * dt);
+    let w = Lu::new(schur).inverse();
+    let phi_vq = w * f_vq_a * dt;
+    let phi_vf = w * lin.f_vf * dt;
+    let phi_vs = w * lin.f_vs * dt;
+    let mut phi = SMatrix::<f64, NX, NX>::identity();
+    let (iv, i_f, is) = (Layout::<NV, NF>::V, Layout::<NV, NF>::F, Layout::<NV, NF>::S);
+    // The q rows, [I + phi_vq dt, w dt, phi_vf dt, phi_vs dt], then A^-1 on the left.
+    let mut q_rows = SMatrix::<f64, NV, NX>::zeros();
+    q_rows.fixed_view_mut::<NV, NV>(0, 0).copy_from(&(SMatrix::<f64, NV, NV>::identity() + phi_vq * dt));
+    q_rows.fixed_view_mut::<NV, NV>(0, iv).copy_from(&(w * dt));
+    q_rows.fixed_view_mut::<NV, NF>(0, i_f).copy_from(&(phi_vf * dt));
+    q_rows.fixed_view_mut::<NV, 1>(0, is).copy_from(&(phi_vs * dt));
+    if let Some(a) = a3_inv {
+        let rows = a * q_rows.fixed_rows::<3>(3);
+        q_rows.fixed_rows_mut::<3>(3).copy_from(&rows);
+    }
+    phi.fixed_rows_mut::<NV>(0).copy_from(&q_rows);
+    phi.fixed_view_mut::<NV, NV>(iv, 0).copy_from(&phi_vq);
+    phi.fixed_view_mut::<NV, NV>(iv, iv).copy_from(&w);
+    phi.fixed_view_mut::<NV, NF>(iv, i_f).copy_from(&phi_vf);
+    phi.fixed_view_mut::<NV, 1>(iv, is).copy_from(&phi_vs);
+    phi
+}
+
+/// P- = Phi (P + Q) Phi^T (Q the diagonal process noise over the interval)
+/// with Phi's rows for f, s and b the identity's: only
+/// the q and v rows (NV each, fixed sizes) are multiplied, 36 % of the
+/// work of two full products for spatial4; P- is symmetric by construction.
+pub(crate) fn propagate_covariance<const NV: usize, const NX: usize>(
+    phi: &SMatrix<f64, NX, NX>,
+    p: &SMatrix<f64, NX, NX>,
+    noise: &SVector<f64, NX>,
+    out: &mut SMatrix<f64, NX, NX>,
+) {
+    // In the transposed forms, every inner loop runs down a column of
+    // length NX (vectorised), none along the short NV side.
+    let phi_q_t: SMatrix<f64, NX, NV> = phi.fixed_view::<NV, NX>(0, 0).transpose();
+    let phi_v_t: SMatrix<f64, NX, NV> = phi.fixed_view::<NV, NX>(NV, 0).transpose();
+    // (P + Q) Phi_x^T with Q diagonal: P's product plus Q_kk on row k.
+    let mut t_q: SMatrix<f64, NX, NV> = p * phi_q_t;
+    let mut t_v: SMatrix<f64, NX, NV> = p * phi_v_t;
+    for i in 0..NV {
+        for k in 0..NX {
+            t_q[(k, i)] += noise[k] * phi_q_t[(k, i)];
+            t_v[(k, i)] += noise[k] * phi_v_t[(k, i)];
+        }
+    }
+    let p_qq: SMatrix<f64, NV, NV> = t_q.tr_mul(&phi_q_t);
+    let p_qv: SMatrix<f64, NV, NV> = t_q.tr_mul(&phi_v_t);
+    let p_vv: SMatrix<f64, NV, NV> = t_v.tr_mul(&phi_v_t);
+    // The f, s, b block is P + Q there; their coupling to q and v is (P + Q) Phi_x^T.
+    out.copy_from(p);
+    for k in (2 * NV)..NX {
+        out[(k, k)] += noise[k];
+    }
+    out.fixed_view_mut::<NX, NV>(0, 0).copy_from(&t_q);
+    out.fixed_view_mut::<NX, NV>(0, NV).copy_from(&t_v);
+    out.fixed_view_mut::<NV, NV>(0, 0).copy_from(&p_qq);
+    out.fixed_view_mut::<NV, NV>(0, NV).copy_from(&p_qv);
+    out.fixed_view_mut::<NV, NV>(NV, 0).copy_from(&p_qv.transpose());
+    out.fixed_view_mut::<NV, NV>(NV, NV).copy_from(&p_vv);
+    // The f, s, b rows of Phi_x P, written as columns above.
+    mirror_lower_columns(out, 2 * NV);
+}
+
+/// Diagonal of the continuous process noise (per second).
+pub(crate) fn process_noise<const NV: usize, const NF: usize, const NX: usize>(
+    s: &KalmanSettings<NV>,
+    with_accelerometer: bool,
+) -> SVector<f64, NX> {
+    let mut n = SVector::<f64, NX>::zeros();
+    for i in 0..NV {
+        n[Layout::<NV, NF>::V + i] = s.acceleration_noise[i] * s.acceleration_noise[i];
+    }
+    for k in 0..NF {
+        n[Layout::<NV, NF>::F + k] = s.force_rate * s.force_rate;
+        if with_accelerometer && s.sigma_acc.is_some() {
+            n[Layout::<NV, NF>::B + k] = s.bias_rate * s.bias_rate;
+        }
+    }
+    if s.estimate_thrust_scale {
+        n[Layout::<NV, NF>::S] = s.thrust_scale_rate * s.thrust_scale_rate;
+    }
+    n
+}
