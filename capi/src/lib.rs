@@ -53,26 +53,31 @@ pub enum am_status {
     AM_FILTER_DIVERGED = 10,
 }
 
-/// The estimation methods (C: `am_method`), in the order of [`Method::ALL`].
-pub const METHODS: [Method; 7] = Method::ALL;
+/// The estimation methods (C: `am_method`), by value: the sample-by-sample ones.
+pub const METHODS: [Method; 7] = [
+    Method::Static,
+    Method::Dynamic,
+    Method::DynamicFiltered,
+    Method::Momentum,
+    Method::ArmOnly,
+    Method::Weighted,
+    Method::Kalman,
+];
 
 fn status_of(e: &Error) -> am_status {
-    match e {
-        Error::NonFinite { .. } => am_status::AM_NOT_FINITE,
-        Error::NegativeTension { .. } => am_status::AM_NEGATIVE_TENSION,
-        Error::TimeNotIncreasing { .. } => am_status::AM_TIME_NOT_INCREASING,
-        Error::NegativeWeight { .. } | Error::InvalidBandwidth { .. } | Error::InvalidTolerance { .. } => {
-            am_status::AM_INVALID_ARGUMENT
-        }
-        Error::InvalidParameter { .. } | Error::NonPhysicalInertia { .. } | Error::UnknownParameter => {
-            am_status::AM_INVALID_PARAMETERS
-        }
-        Error::GeneratedCode { .. } | Error::NonFiniteResult { .. } => am_status::AM_GENERATED_CODE_FAILED,
-        Error::QuaternionNotUnit { .. } => am_status::AM_QUATERNION_NOT_UNIT,
-        Error::IrregularInterval { .. } => am_status::AM_IRREGULAR_INTERVAL,
-        Error::FilterDiverged { .. } => am_status::AM_FILTER_DIVERGED,
-        Error::InvalidSetting { .. } => am_status::AM_INVALID_ARGUMENT,
-        _ => am_status::AM_INTERNAL,
+    use estimator::Status;
+    match e.status() {
+        Status::Ok => am_status::AM_OK,
+        Status::NotFinite => am_status::AM_NOT_FINITE,
+        Status::NegativeTension => am_status::AM_NEGATIVE_TENSION,
+        Status::TimeNotIncreasing => am_status::AM_TIME_NOT_INCREASING,
+        Status::InvalidArgument => am_status::AM_INVALID_ARGUMENT,
+        Status::InvalidParameters => am_status::AM_INVALID_PARAMETERS,
+        Status::GeneratedCodeFailed => am_status::AM_GENERATED_CODE_FAILED,
+        Status::Internal => am_status::AM_INTERNAL,
+        Status::QuaternionNotUnit => am_status::AM_QUATERNION_NOT_UNIT,
+        Status::IrregularInterval => am_status::AM_IRREGULAR_INTERVAL,
+        Status::FilterDiverged => am_status::AM_FILTER_DIVERGED,
     }
 }
 

@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use estimator::planar4::{Model, Planar4};
-use sim::methods::{EstimatorSettings, Method};
+use estimator::{EstimatorSettings, Method};
 
 /// The system libraries `cargo rustc -p am-capi --release -- --print native-static-libs` names on Linux.
 const NATIVE_LIBS: &[&str] = &["-lgcc_s", "-lutil", "-lrt", "-lpthread", "-lm", "-ldl", "-lc"];

@@ -5,60 +5,9 @@
 use nalgebra::SVector;
 
 use crate::{
-    DynamicEstimator, Error, Estimate, FilteredDynamicEstimator, ForceEstimator, GeneratedModel, KalmanFilter, Model,
-    MomentumObserver, StaticEstimator, Workspace,
+    DynamicEstimator, Error, Estimate, EstimatorSettings, FilteredDynamicEstimator, ForceEstimator, GeneratedModel,
+    KalmanFilter, Method, Model, MomentumObserver, StaticEstimator, Workspace,
 };
-
-/// A force-estimation method; the names are those of `am estimate --method`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Method {
-    /// Paper eq. 3: velocities and accelerations taken as zero.
-    Static,
-    /// Paper eq. 2: every term, v' by backward difference of v.
-    Dynamic,
-    /// The dynamic estimate through a first-order low-pass.
-    DynamicFiltered,
-    /// The generalised-momentum observer: no acceleration needed.
-    Momentum,
-    /// Paper eq. 2 on the arm's joint rows alone: independent of the thrust model.
-    ArmOnly,
-    /// Paper eq. 2, weighted least squares over every row ([`default_weights`]).
-    Weighted,
-    /// The model-based Kalman filter (`crate::kalman`), with
-    /// [`crate::KalmanSettings::defaults`].
-    Kalman,
-}
-
-impl Method {
-    /// Every method, in the order of the C ABI's `am_method`.
-    pub const ALL: [Method; 7] = [
-        Method::Static,
-        Method::Dynamic,
-        Method::DynamicFiltered,
-        Method::Momentum,
-        Method::ArmOnly,
-        Method::Weighted,
-        Method::Kalman,
-    ];
-
-    /// The method's name (`static`, `dynamic-filtered`, ...).
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Static => "static",
-            Method::Dynamic => "dynamic",
-            Method::DynamicFiltered => "dynamic-filtered",
-            Method::Momentum => "momentum",
-            Method::ArmOnly => "arm-only",
-            Method::Weighted => "weighted",
-            Method::Kalman => "kalman",
-        }
-    }
-
-    /// Whether the method filters with a bandwidth.
-    pub fn has_bandwidth(self) -> bool {
-        matches!(self, Method::DynamicFiltered | Method::Momentum)
-    }
-}
 
 /// Row weights that put every row of J_EE^T f = tau in newtons: row i
 /// divided by the end effector's lever about speed i, |J_EE[:, i]| at the
@@ -116,9 +65,11 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
 {
     /// An estimator of `method` for `model`; `bandwidth_hz` [Hz] is used by
     /// the methods that filter and ignored by the others. The weighted
-    /// method uses [`default_weights`].
+    /// method uses [`default_weights`], the Kalman filter its defaults. The
+    /// smoother is refused ([`Error::OfflineMethod`]): it needs the whole log.
     pub fn new(method: Method, model: Model<G, NQ, NV, NU, NF>, bandwidth_hz: f64) -> Result<Self, Error> {
         Ok(match method {
+            Method::Smoother => return Err(Error::OfflineMethod { method: method.name() }),
             Method::Static => AnyEstimator::Static(StaticEstimator::new(model)),
             Method::Dynamic => AnyEstimator::Dynamic(DynamicEstimator::new(model)),
             Method::DynamicFiltered => {
@@ -135,6 +86,25 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
                 crate::KalmanSettings::defaults::<G, NQ, NU, NF>(),
             )?),
         })
+    }
+
+    /// An estimator of `method` for `model` with every setting given: the
+    /// model takes the settings' resolution threshold, the weighted method
+    /// their weights (or [`default_weights`]), the Kalman filter its
+    /// defaults with their changes. The smoother is refused as by [`Self::new`].
+    pub fn with_settings(
+        method: Method,
+        model: Model<G, NQ, NV, NU, NF>,
+        settings: &EstimatorSettings<NV>,
+    ) -> Result<Self, Error> {
+        let model = model.with_resolution(settings.resolution)?;
+        match (method, settings.weights) {
+            (Method::Weighted, Some(w)) => Ok(AnyEstimator::Dynamic(DynamicEstimator::weighted(model, w)?)),
+            (Method::Kalman, _) => {
+                Ok(AnyEstimator::Kalman(G::Kalman::with_settings(model, settings.kalman.settings::<G, NQ, NU, NF>())?))
+            }
+            _ => Self::new(method, model, settings.bandwidth),
+        }
     }
 
     /// The model it estimates with.

@@ -112,12 +112,30 @@ pub enum Error {
     ArgumentSize {
         /// The function.
         function: &'static str,
-        /// The argument (inputs first, then outputs; `usize::MAX` for the counts).
+        /// The argument (inputs first, then outputs).
         argument: usize,
         /// The length it needs.
         expected: usize,
         /// The length given.
         got: usize,
+    },
+    /// A generated function was handed the wrong number of buffers, or
+    /// work arrays too small for it.
+    ArgumentCount {
+        /// The function.
+        function: &'static str,
+        /// What was miscounted: `"inputs"`, `"outputs"` or `"work arrays"`.
+        what: &'static str,
+        /// The number (or, for work arrays, the real elements) it needs.
+        expected: usize,
+        /// The number given.
+        got: usize,
+    },
+    /// A method that needs the whole log at once (the smoother) was asked
+    /// to estimate sample by sample.
+    OfflineMethod {
+        /// The method's name.
+        method: &'static str,
     },
     /// Generated code produced NaN or an infinity from finite inputs
     /// (overflow, or a configuration where the formula breaks down).
@@ -179,9 +197,43 @@ impl fmt::Display for Error {
             Error::ArgumentSize { function, argument, expected, got } => {
                 write!(f, "generated function {function}: argument {argument} has {got} elements, expected {expected}")
             }
+            Error::ArgumentCount { function, what, expected, got } => {
+                write!(f, "generated function {function}: {got} {what} given, expected {expected}")
+            }
+            Error::OfflineMethod { method } => write!(
+                f,
+                "the {method} needs the whole log at once and cannot estimate sample by sample (use KalmanFilter::smooth)"
+            ),
             Error::NonFiniteResult { function, index } => {
                 write!(f, "generated function {function} produced a non-finite value at output element {index}")
             }
+        }
+    }
+}
+
+impl Error {
+    /// The C ABI's status for this error. Exhaustive, so that a new variant
+    /// does not compile until it has one.
+    pub const fn status(&self) -> crate::Status {
+        use crate::Status;
+        match self {
+            Error::NonFinite { .. } => Status::NotFinite,
+            Error::QuaternionNotUnit { .. } => Status::QuaternionNotUnit,
+            Error::NegativeTension { .. } => Status::NegativeTension,
+            Error::TimeNotIncreasing { .. } => Status::TimeNotIncreasing,
+            Error::IrregularInterval { .. } => Status::IrregularInterval,
+            Error::NegativeWeight { .. }
+            | Error::InvalidBandwidth { .. }
+            | Error::InvalidTolerance { .. }
+            | Error::InvalidSetting { .. }
+            | Error::ArgumentSize { .. }
+            | Error::ArgumentCount { .. }
+            | Error::OfflineMethod { .. } => Status::InvalidArgument,
+            Error::InvalidParameter { .. } | Error::NonPhysicalInertia { .. } | Error::UnknownParameter => {
+                Status::InvalidParameters
+            }
+            Error::FilterDiverged { .. } => Status::FilterDiverged,
+            Error::GeneratedCode { .. } | Error::NonFiniteResult { .. } => Status::GeneratedCodeFailed,
         }
     }
 }

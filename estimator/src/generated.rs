@@ -92,12 +92,13 @@ impl CasadiFunction {
         outputs: [&mut [f64]; O],
     ) -> Result<(), Error> {
         let size_error = |argument, expected, got| Error::ArgumentSize { function: self.name, argument, expected, got };
+        let count_error = |what, expected, got| Error::ArgumentCount { function: self.name, what, expected, got };
         // CasADi reads sz_arg argument slots and writes sz_res result slots.
         if I != self.input_sizes.len() || I < self.sz_arg {
-            return Err(size_error(usize::MAX, self.input_sizes.len(), I));
+            return Err(count_error("inputs", self.input_sizes.len().max(self.sz_arg), I));
         }
         if O != self.output_sizes.len() || O < self.sz_res {
-            return Err(size_error(usize::MAX, self.output_sizes.len(), O));
+            return Err(count_error("outputs", self.output_sizes.len().max(self.sz_res), O));
         }
         for (i, (buf, &n)) in inputs.iter().zip(self.input_sizes).enumerate() {
             if buf.len() != n {
@@ -111,7 +112,7 @@ impl CasadiFunction {
         }
         let (iw, w) = work.arrays();
         if iw.len() < self.sz_iw || w.len() < self.sz_w {
-            return Err(size_error(usize::MAX, self.sz_w, w.len()));
+            return Err(count_error("work arrays", self.sz_w + self.sz_iw, w.len() + iw.len()));
         }
         let arg = inputs.map(|b| b.as_ptr());
         let res = outputs.map(|b| b.as_mut_ptr());

@@ -63,18 +63,21 @@ mod filter;
 #[doc(hidden)]
 pub mod generated;
 mod kalman;
+mod limits;
 pub mod manifold;
+mod method;
 mod model;
 mod observer;
 mod pinv;
 #[doc(hidden)]
 pub mod spec;
+mod status;
 pub mod structure;
 mod terms;
 pub mod timing;
 mod validate;
 
-pub use any::{default_weights, AnyEstimator, Method};
+pub use any::{default_weights, AnyEstimator};
 pub use error::Error;
 pub use estimate::{
     arm_only_estimate, dynamic_estimate, static_estimate, weighted_estimate, DynamicEstimator,
@@ -86,12 +89,14 @@ pub use kalman::{
 };
 #[cfg(feature = "std")]
 pub use kalman::{SampleError, SmootherSample};
+pub use method::{EstimatorSettings, KalmanOptions, Method, DEFAULT_BANDWIDTH};
 pub use model::{
     Constraint, GeneratedModel, InputKind, InputSpec, Model, ParameterSpec, Parameters, Resolution, Workspace,
     DEFAULT_PINV_RCOND,
 };
 pub use observer::MomentumObserver;
 pub use pinv::Estimate;
+pub use status::Status;
 pub use terms::{
     compute_beta, compute_configuration_rate_matrix, compute_coriolis, compute_coriolis_matrix, compute_damping_matrix,
     compute_dynamics, compute_ee_jacobian, compute_ee_position, compute_ee_state, compute_forward_dynamics,

@@ -17,14 +17,9 @@
 //! accepted. Factors of 4 leave ordinary flight-controller jitter (a 1 kHz
 //! loop logging at 0.7 to 1.5 ms) untouched.
 
-/// Intervals in the running median.
-pub const WINDOW: usize = 15;
-/// Intervals needed before any is judged.
-pub const MIN_HISTORY: usize = 5;
-/// An interval shorter than median / this is rejected.
-pub const SHORT_INTERVAL_FACTOR: f64 = 4.0;
-/// An interval longer than this x median restarts differencing.
-pub const GAP_FACTOR: f64 = 4.0;
+pub use crate::limits::{
+    GAP_FACTOR, INTERVAL_WINDOW as WINDOW, MIN_INTERVAL_HISTORY as MIN_HISTORY, SHORT_INTERVAL_FACTOR,
+};
 /// The median is recomputed after this many accepted intervals (it moves
 /// slowly; sorting 15 numbers on every sample would cost more than the
 /// estimate's bookkeeping).

@@ -4,9 +4,7 @@ use nalgebra::{ComplexField, SVector};
 
 use crate::{Error, GeneratedModel, InputKind};
 
-/// A quaternion whose norm is off 1 by more than this is an input error;
-/// within it, it is normalised (MODEL.md).
-pub const QUATERNION_TOLERANCE: f64 = 1e-3;
+pub use crate::limits::QUATERNION_TOLERANCE;
 
 // Inlined so the loop sees the constant length of the caller's vector and
 // unrolls into a few branch-free compares; only the error path, out of

@@ -27,9 +27,9 @@
 use std::io::Read;
 
 use estimator::nalgebra::SVector;
-use estimator::{Error, GeneratedModel, InputKind, Model};
+use estimator::{Error, ForceEstimator, GeneratedModel, InputKind, Model};
 
-use crate::methods::{EstimatorSettings, Method};
+use estimator::{EstimatorSettings, Method};
 
 /// At most this many problems are listed before the replay stops.
 pub const MAX_REPORTED: usize = 20;
@@ -144,7 +144,10 @@ pub fn replay<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
         settings.kalman.sigma_acc = None;
     }
     let settings = &settings;
-    let mut estimator = method.build(model, settings).map_err(|e| vec![format!("{}: {e}", method.name())])?;
+    // The smoother's settings are checked up front by building its filter.
+    let sample_by_sample = if method.is_causal() { method } else { Method::Kalman };
+    let mut estimator = estimator::AnyEstimator::with_settings(sample_by_sample, model, settings)
+        .map_err(|e| vec![format!("{}: {e}", method.name())])?;
     // The smoother's log, read whole before it runs.
     let mut log: Vec<estimator::SmootherSample<NQ, NV, NU, NF>> = Vec::new();
     let mut out = Replayed::default();

@@ -12,8 +12,8 @@ use serde::Deserialize;
 
 use crate::contact::Wall;
 use crate::controller::ControllerSettings;
-use crate::methods::EstimatorSettings;
 use crate::params::Overrides;
+use estimator::EstimatorSettings;
 
 /// Scenarios shipped with the tool, by name (`am sim wall`).
 pub const BUILTIN: &[(&str, &str)] =
@@ -472,7 +472,7 @@ pub fn check<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize
 
     let bandwidth = match file.estimators.bandwidth {
         Some(b) => c.positive("estimators.bandwidth", b)?,
-        None => crate::methods::DEFAULT_BANDWIDTH,
+        None => estimator::DEFAULT_BANDWIDTH,
     };
     let weights = match &file.estimators.weights {
         Some(w) => Some(c.nonnegative_vector::<NV>("estimators.weights", w, &speeds)?),

@@ -7,7 +7,7 @@
 use std::time::{Duration, Instant};
 
 use estimator::nalgebra::SVector;
-use estimator::{Estimate, GeneratedModel, InputKind, Parameters};
+use estimator::{Estimate, ForceEstimator, GeneratedModel, InputKind, Parameters};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 

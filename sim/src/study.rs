@@ -12,10 +12,11 @@ use estimator::GeneratedModel;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::methods::{EstimatorSettings, EstimatorSpec, Method};
+use crate::methods::EstimatorSpec;
 use crate::scenario::{perturbed, Accelerometer, ModelErrorFile, Scenario};
 use crate::simulate::{simulate, SimError};
 use crate::summary::summarize;
+use estimator::{EstimatorSettings, Method};
 
 /// Noise levels, as multiples of [`realistic_noise`]: none to three times realistic.
 pub const NOISE_LEVELS: [f64; 5] = [0.0, 0.1, 0.3, 1.0, 3.0];
@@ -209,12 +210,11 @@ pub const LEARNED: f64 = 2.0;
 /// `kalman` (the case's sensor noise, thrust-scale estimation on).
 pub fn specs<const NV: usize>(
     weights: Option<SVector<f64, NV>>,
-    kalman: crate::methods::KalmanOptions<NV>,
+    kalman: estimator::KalmanOptions<NV>,
 ) -> Vec<EstimatorSpec<NV>> {
     let mut out = Vec::new();
     for method in Method::ALL {
-        let bandwidths: &[f64] =
-            if method.has_bandwidth() { &BANDWIDTHS } else { &[crate::methods::DEFAULT_BANDWIDTH] };
+        let bandwidths: &[f64] = if method.has_bandwidth() { &BANDWIDTHS } else { &[estimator::DEFAULT_BANDWIDTH] };
         for &bandwidth in bandwidths {
             out.push(EstimatorSpec {
                 method,
@@ -251,7 +251,7 @@ pub fn run_case<
     // bandwidth; without noise it assumes a tenth of the realistic set (the
     // integration's own error is not zero).
     let level = case.noise_level.max(KALMAN_NOISE_FLOOR);
-    let kalman = crate::methods::KalmanOptions {
+    let kalman = estimator::KalmanOptions {
         sigma_q: Some(q * level),
         sigma_v: Some(v * level),
         estimate_thrust_scale: true,

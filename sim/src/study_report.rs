@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use crate::methods::Method;
 use crate::plot::{legend, mesh, method_color, register_font, style};
 use crate::study::{
     best_bandwidth, mean, selects, Record, BANDWIDTHS, LEARNED, MODEL_ERRORS, NOISE_LEVELS, REALISTIC, ROTOR_LAG,
 };
 use crate::{atomic, log};
+use estimator::Method;
 
 const WIDTH: u32 = 1800;
 

@@ -39,12 +39,12 @@ fn momentum_observer_beats_the_dynamic_estimate_under_realistic_noise() {
     let momentum = rmse("momentum", Some(bw));
     assert!(momentum <= dynamic / 3.0, "momentum {momentum} N at {bw} Hz vs dynamic {dynamic} N");
     // Not only at the best bandwidth: at the default 10 Hz it is 0.447 N.
-    let default = rmse("momentum", Some(sim::methods::DEFAULT_BANDWIDTH));
+    let default = rmse("momentum", Some(estimator::DEFAULT_BANDWIDTH));
     assert!(default <= dynamic / 3.0, "momentum {default} N at 10 Hz vs dynamic {dynamic} N");
 
     // Time to 90 % of the steady force, every seed, at the selected and the
     // default bandwidth (measured: 3.3 ms and 0.3 ms for both methods).
-    for b in [bw, sim::methods::DEFAULT_BANDWIDTH] {
+    for b in [bw, estimator::DEFAULT_BANDWIDTH] {
         for &seed in &SEEDS {
             let t = |method: &str| {
                 records

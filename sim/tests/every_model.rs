@@ -12,8 +12,8 @@
 //! be built for a model (planar2's and hexa3's partial tendons, hexa3's
 //! six tilted rotors).
 
+use estimator::Method;
 use estimator::{GeneratedModel, InputKind};
-use sim::methods::Method;
 use sim::scenario::{self, Source};
 
 /// A 0.6 s scenario for model `G`: the base flies from rest towards a

@@ -18,8 +18,8 @@ use std::sync::OnceLock;
 use estimator::planar4::Planar4;
 use estimator::spatial4::Spatial4;
 use estimator::GeneratedModel;
+use estimator::{EstimatorSettings, Method};
 use proptest::prelude::*;
-use sim::methods::{EstimatorSettings, Method};
 use sim::scenario::{self, Source};
 
 /// A short real log of `scenario` (0.05 s), as the simulator writes it.

@@ -6,7 +6,7 @@
 //! the README says so.
 
 use estimator::planar4::Planar4;
-use sim::methods::Method;
+use estimator::Method;
 use sim::scenario::{self, Scenario, Source};
 use sim::simulate::{simulate_all, Run};
 use sim::summary::{summarize, MethodSummary, Summary};

@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 
 use clap::{builder::PossibleValuesParser, Args, Parser, Subcommand};
 use estimator::nalgebra::SVector;
+use estimator::Method;
 use estimator::{GeneratedModel, Resolution};
-use sim::methods::Method;
 use sim::params::Overrides;
 use sim::{output, scenario, simulate, summary, terms, verify};
 
@@ -24,6 +24,13 @@ struct Cli {
 
 fn model_arg() -> PossibleValuesParser {
     PossibleValuesParser::new(estimator::MODEL_NAMES)
+}
+
+/// `--method`: a method's name, each listed with its summary in `--help`.
+fn method_arg() -> impl clap::builder::TypedValueParser<Value = Method> {
+    use clap::builder::{PossibleValue, TypedValueParser};
+    PossibleValuesParser::new(Method::ALL.map(|m| PossibleValue::new(m.name()).help(m.summary())))
+        .try_map(|name| Method::from_name(&name).ok_or_else(|| format!("unknown method {name:?}")))
 }
 
 /// Model parameters at run time.
@@ -69,7 +76,7 @@ struct KalmanArgs {
 
 impl KalmanArgs {
     /// The options for a model with `nv` speeds named `names`.
-    fn options<const NV: usize>(&self, names: &[&str]) -> Result<sim::methods::KalmanOptions<NV>, String> {
+    fn options<const NV: usize>(&self, names: &[&str]) -> Result<estimator::KalmanOptions<NV>, String> {
         let vector = |flag: &str, values: &Option<Vec<f64>>| -> Result<Option<SVector<f64, NV>>, String> {
             let Some(values) = values else { return Ok(None) };
             let v: SVector<f64, NV> = match values.len() {
@@ -89,7 +96,7 @@ impl KalmanArgs {
                 return Err(format!("{flag}: must be finite and positive, got {value}"));
             }
         }
-        Ok(sim::methods::KalmanOptions {
+        Ok(estimator::KalmanOptions {
             sigma_q: vector("--sigma-q", &self.sigma_q)?,
             sigma_v: vector("--sigma-v", &self.sigma_v)?,
             sigma_acc: self.sigma_acc,
@@ -121,10 +128,10 @@ enum Command {
     Estimate {
         #[arg(long, value_parser = model_arg())]
         model: String,
-        #[arg(long, value_enum)]
+        #[arg(long, value_parser = method_arg())]
         method: Method,
         /// Bandwidth of the momentum observer and the filtered dynamic estimate [Hz].
-        #[arg(long, default_value_t = sim::methods::DEFAULT_BANDWIDTH)]
+        #[arg(long, default_value_t = estimator::DEFAULT_BANDWIDTH)]
         bandwidth: f64,
         /// Row weights of the weighted estimate, one per speed, comma-separated
         /// (default: each row in newtons, divided by the EE's lever about its speed).
@@ -300,7 +307,7 @@ fn estimate_model<
     };
     let kalman = args.kalman.options::<NV>(&G::VELOCITIES)?;
     let settings =
-        sim::methods::EstimatorSettings { bandwidth: args.bandwidth, weights, resolution: args.resolution, kalman };
+        estimator::EstimatorSettings { bandwidth: args.bandwidth, weights, resolution: args.resolution, kalman };
     let model = args.overrides.model::<G, NQ, NV, NU, NF>()?;
     let origin = args.input.display().to_string();
     let reader: Box<dyn std::io::Read> = if origin == "-" {
