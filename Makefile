@@ -1,8 +1,9 @@
 # Build-time code generation. `cargo build` never needs any of this: the
-# generated C is committed under generated/.
+# generated C, its Rust data and the C header are committed.
 #
-#   make codegen           regenerate generated/ from codegen/models/*.toml
-#   make check-generated   fail if generated/ is stale (AM_OVERWRITE_GENERATED=1 rewrites it)
+#   make codegen           regenerate generated/, the model features of estimator/Cargo.toml
+#                          and capi/include/am.h from codegen/models/*.toml
+#   make check-generated   fail if any of them is stale (AM_OVERWRITE_GENERATED=1 rewrites generated/)
 #   make test              every test: the Rust workspace and the code generator
 
 PYTHON ?= python3
@@ -13,11 +14,16 @@ AMGEN := cd codegen && ../$(VENV_PY) -m amgen
 
 .PHONY: codegen check-generated test test-codegen venv clean-venv
 
+# The header writer needs no generated C (it builds the estimator with no model).
+HEADER := cargo run --quiet --release -p am-header --
+
 codegen: $(STAMP)
 	$(AMGEN) generate
+	$(HEADER)
 
 check-generated: $(STAMP)
 	$(AMGEN) check
+	$(HEADER) --check
 
 test: test-codegen
 	cargo test --workspace --release

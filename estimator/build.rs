@@ -1,13 +1,17 @@
-//! Compiles the committed generated C (generated/<model>/) and points the
-//! crate at the generated Rust data (generated/models.rs and
-//! generated/<model>/<model>.rs, written by the code generator).
+//! Compiles the committed generated C of the models this build enables
+//! (cargo features `model-<name>`, all by default) and writes the model
+//! registry (`$OUT_DIR/models.rs`: a module per model, `MODEL_NAMES`,
+//! `for_each_model!`, `with_model!`) for exactly those models.
 //!
-//! Boring on purpose: check that every expected file exists and that the
-//! files of a model come from one run of the generator, compile all C with
-//! one `cc::Build`, and print one `rerun-if-changed` per input. Python is
+//! Boring on purpose: check that every expected file exists, that the
+//! files of a model come from one run of the generator and that every
+//! model has its feature, compile all C with one `cc::Build` (or take the
+//! objects of an identical earlier compile from the shared cache, see
+//! `object_cache`), and print one `rerun-if-changed` per input. Python is
 //! never needed. A missing or inconsistent file is reported with the fix
 //! (`make codegen`) and fails the build without a panic.
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::{env, fs, process};
 
@@ -45,6 +49,15 @@ fn fail(message: String) -> ! {
     process::exit(1);
 }
 
+/// One model of generated/, as the registry needs it.
+struct ModelEntry {
+    name: String,
+    dir: PathBuf,
+    /// `[NQ, NV, NU, NF]`, read from the generated Rust data.
+    dims: [usize; 4],
+    description: String,
+}
+
 fn main() {
     let manifest_dir = PathBuf::from(env::var_os("CARGO_MANIFEST_DIR").unwrap_or_default());
     println!("cargo:rerun-if-env-changed=AM_GENERATED_DIR");
@@ -54,21 +67,24 @@ fn main() {
         .canonicalize()
         .unwrap_or_else(|e| fail(format!("{} cannot be read ({e}): {FIX}", generated.display())));
     println!("cargo:rerun-if-changed={}", generated.display());
+    let cargo_toml = manifest_dir.join("Cargo.toml");
+    println!("cargo:rerun-if-changed={}", cargo_toml.display());
+    let features = read(&cargo_toml);
 
-    let registry = generated.join("models.rs");
-    let registry_text = read(&registry);
-    let models = discover(&generated);
-    let mut build = cc::Build::new();
-    // No debug information for the generated C: it is straight-line code
-    // nobody steps through (symbols stay for profilers), and -g doubled
-    // gcc's time on spatial4.
-    build.opt_level(C_OPT_LEVEL).debug(false).warnings(false);
-    for flag in C_FLAGS.iter().chain(C_WARNINGS) {
-        build.flag_if_supported(flag);
-    }
-    for (name, dir) in &models {
-        if !registry_text.contains(&format!("pub mod {name} {{")) {
-            fail(format!("{} does not include model {name} found in {}: {FIX}", registry.display(), dir.display()));
+    let mut enabled = Vec::new();
+    for (name, dir) in discover(&generated) {
+        let feature = format!("model-{name}");
+        let declared = features.lines().any(|l| l.trim_start().starts_with(&format!("{feature} = ")));
+        let wanted = if declared {
+            env::var_os(format!("CARGO_FEATURE_MODEL_{}", name.to_uppercase())).is_some()
+        } else {
+            // A model generated outside `make codegen`'s feature block (a
+            // scratch AM_GENERATED_DIR): it comes with every model.
+            println!("cargo:warning={} declares no feature {feature}: {FIX}", cargo_toml.display());
+            env::var_os("CARGO_FEATURE_ALL_MODELS").is_some()
+        };
+        if !wanted {
+            continue;
         }
         let files = ["c", "h", "rs"].map(|ext| dir.join(format!("{name}.{ext}")));
         let manifest = dir.join("manifest.json");
@@ -83,18 +99,91 @@ fn main() {
                 ));
             }
         }
-        build.file(&files[0]).include(dir);
+        let rust = read(&files[2]);
+        let dim = |key: &str| -> usize {
+            let prefix = format!("pub const {key}: usize = ");
+            rust.lines()
+                .find_map(|l| l.strip_prefix(&prefix)?.strip_suffix(';')?.parse().ok())
+                .unwrap_or_else(|| fail(format!("{} does not define {key}: {FIX}", files[2].display())))
+        };
+        let description = rust
+            .lines()
+            .find_map(|l| l.trim().strip_prefix("const DESCRIPTION: &'static str = ")?.strip_suffix(';'))
+            .unwrap_or("\"\"")
+            .to_string();
+        enabled.push(ModelEntry { dims: [dim("NQ"), dim("NV"), dim("NU"), dim("NF")], name, dir, description });
     }
-    for line in registry_text.lines().filter(|l| l.starts_with("pub mod ")) {
-        let name = line.trim_start_matches("pub mod ").trim_end_matches(" {");
-        if !models.iter().any(|(m, _)| m == name) {
-            fail(format!("{} includes model {name}, but generated/{name}/ is missing: {FIX}", registry.display()));
+    for (key, _) in env::vars() {
+        if let Some(model) = key.strip_prefix("CARGO_FEATURE_MODEL_") {
+            let model = model.to_lowercase();
+            if !enabled.iter().any(|m| m.name == model) {
+                fail(format!("feature model-{model} is enabled, but generated/{model}/ is missing: {FIX}"));
+            }
         }
     }
-    build.compile("am_generated");
+
     let out_dir = PathBuf::from(env::var_os("OUT_DIR").unwrap_or_default());
+    if !enabled.is_empty() {
+        let mut build = cc::Build::new();
+        // No debug information for the generated C: it is straight-line code
+        // nobody steps through (symbols stay for profilers), and -g doubled
+        // gcc's time on spatial4.
+        build.opt_level(C_OPT_LEVEL).debug(false).warnings(false);
+        for flag in C_FLAGS.iter().chain(C_WARNINGS) {
+            build.flag_if_supported(flag);
+        }
+        for m in &enabled {
+            build.file(m.dir.join(format!("{}.c", m.name))).include(&m.dir);
+        }
+        build.compile("am_generated");
+    }
+    let registry = out_dir.join("models.rs");
+    if let Err(e) = fs::write(&registry, registry_source(&enabled)) {
+        fail(format!("{}: {e}", registry.display()));
+    }
     println!("cargo:rustc-env=AM_GENERATED_ARCHIVE={}", out_dir.join("libam_generated.a").display());
     println!("cargo:rustc-env=AM_GENERATED_DIR={}", generated.display());
+}
+
+/// The registry of the enabled models, included by `src/lib.rs`.
+fn registry_source(models: &[ModelEntry]) -> String {
+    let type_name = |name: &str| name[..1].to_uppercase() + &name[1..];
+    let path = |m: &ModelEntry| {
+        let [nq, nv, nu, nf] = m.dims;
+        format!("$crate::{}::{}, {nq}, {nv}, {nu}, {nf}", m.name, type_name(&m.name))
+    };
+    let mut s = String::from("// Written by estimator/build.rs for the models this build enables.\n\n");
+    for m in models {
+        let [nq, nv, nu, nf] = m.dims;
+        let _ = writeln!(s, "/// Model `{}`: {}.", m.name, m.description.trim_matches('"'));
+        let _ =
+            writeln!(s, "///\n/// Dimensions NQ = {nq}, NV = {nv}, NU = {nu}, NF = {nf}; feature `model-{}`.", m.name);
+        let file = m.dir.join(format!("{}.rs", m.name));
+        let _ = writeln!(s, "pub mod {} {{\n    include!({:?});\n}}\n", m.name, file.display().to_string());
+    }
+    let names: Vec<String> = models.iter().map(|m| format!("{:?}", m.name)).collect();
+    let _ = writeln!(
+        s,
+        "/// Every model this build has, in alphabetical order.\npub const MODEL_NAMES: [&str; {}] = [{}];\n",
+        models.len(),
+        names.join(", ")
+    );
+    s.push_str("/// Invokes `$callback!(args..., name, Type, NQ, NV, NU, NF)` once per model.\n");
+    s.push_str("#[macro_export]\nmacro_rules! for_each_model {\n    ($callback:ident $(, $arg:tt)*) => {\n");
+    for m in models {
+        let _ = writeln!(s, "        $callback!($($arg,)* {}, {});", m.name, path(m));
+    }
+    s.push_str("    };\n}\n\n");
+    s.push_str("/// Calls the generic function `$f::<Type, NQ, NV, NU, NF>(args)` for the model named by `$name`;\n");
+    s.push_str("/// evaluates to `Some(result)`, or `None` for a name this build does not have.\n");
+    s.push_str(
+        "#[macro_export]\nmacro_rules! with_model {\n    ($name:expr, $f:ident ( $($arg:expr),* $(,)? )) => {\n        match $name {\n",
+    );
+    for m in models {
+        let _ = writeln!(s, "            {:?} => Some($f::<{}>($($arg),*)),", m.name, path(m));
+    }
+    s.push_str("            _ => None,\n        }\n    };\n}\n");
+    s
 }
 
 fn read(path: &Path) -> String {
@@ -111,9 +200,6 @@ fn discover(generated: &Path) -> Vec<(String, PathBuf)> {
         .filter_map(|p| Some((p.file_name()?.to_str()?.to_string(), p)))
         .collect();
     models.sort();
-    if models.is_empty() {
-        fail(format!("{} holds no generated model: {FIX}", generated.display()));
-    }
     models
 }
 

@@ -8,7 +8,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use am::am_planar4_estimator;
+use am::planar4::Estimator as am_planar4_estimator;
 use criterion::Criterion;
 use estimator::nalgebra::{SVector, Vector4};
 use estimator::planar4::{Model, MomentumObserver};
@@ -26,7 +26,7 @@ type Update = unsafe extern "C" fn(
     *mut f64,
     *mut f64,
     *mut core::ffi::c_int,
-) -> am::am_status;
+) -> am::Status;
 
 fn states() -> Vec<(SVector<f64, 7>, SVector<f64, 7>, Vector4<f64>)> {
     (0..STATES)
@@ -44,9 +44,9 @@ fn main() {
     let mut rust = MomentumObserver::new(Model::with_defaults(), 10.0).unwrap();
     let mut handle: *mut am_planar4_estimator = std::ptr::null_mut();
     // SAFETY: valid arguments; the handle is freed at the end.
-    let status = unsafe { am::am_planar4_estimator_new(3, std::ptr::null(), 10.0, &mut handle) };
-    assert_eq!(status, am::am_status::AM_OK);
-    let update: Update = black_box(am::am_planar4_estimator_update);
+    let status = unsafe { am::planar4::estimator_new(am::MethodCode(3), std::ptr::null(), 10.0, &mut handle) };
+    assert_eq!(status, am::Status::Ok);
+    let update: Update = black_box(am::planar4::estimator_update);
     let (mut i, mut j, mut t1, mut t2) = (0, 0, 0.0, 0.0);
     let mut rust_update = || {
         i = (i + 1) % STATES;
@@ -103,5 +103,5 @@ fn main() {
         median(&mut ratio)
     );
     // SAFETY: made by _new above.
-    unsafe { am::am_planar4_estimator_free(handle) };
+    unsafe { am::planar4::estimator_free(handle) };
 }

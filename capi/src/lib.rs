@@ -2,557 +2,597 @@
 //! `include/am.h`, for C and C++ flight stacks.
 //!
 //! A thin layer with no estimator logic of its own: every function checks
-//! its pointers, turns C arrays into the estimator's fixed-size vectors,
-//! calls the Rust API ([`estimator::AnyEstimator`]) and maps its typed
-//! errors to `am_status`. Every model in `generated/` gets the same set of
-//! functions with its own prefix (`am_planar4_*`, `am_spatial4_*`), written
-//! once here by a macro. No panic unwinds into C: each entry point catches
-//! one and returns `AM_INTERNAL`. There is no global mutable state; one
-//! estimator must not be used by two threads at once, different estimators
-//! may be used by different threads freely.
+//! its pointers and its handle, turns C arrays into the estimator's
+//! fixed-size vectors, calls the Rust API ([`estimator::AnyEstimator`]) and
+//! returns the error's [`Status`] (`am_status`). Every model in
+//! `generated/` gets the same set of functions with its own prefix
+//! (`am_planar4_*`, `am_spatial4_*`), each defined once from the table in
+//! `functions.rs`, which the header writer (`capi/header`, run by `make
+//! codegen`) also reads: the header and the library come from one source.
+//! No panic unwinds into C: each entry point catches one and returns
+//! `AM_INTERNAL`. There is no global mutable state; one estimator must not
+//! be used by two threads at once, different estimators may be used by
+//! different threads freely.
 //!
-//! The header is generated from the same model data by [`header`]; the
-//! `header` test fails when the committed `include/am.h` is stale.
+//! Handles carry a magic word of their model, checked on every call: a
+//! NULL, never-initialised, freed (while its memory is not reused) or
+//! other model's handle is `AM_INVALID_ARGUMENT`, not undefined behaviour
+//! in the estimator.
 
-#![allow(non_camel_case_types)]
+#![deny(missing_docs)]
 
-use core::ffi::{c_char, c_int, c_void};
+use core::ffi::{c_char, c_int, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use estimator::nalgebra::SVector;
-use estimator::{AnyEstimator, Error, ForceEstimator, GeneratedModel, Method, Model, Parameters};
+pub use estimator::Status;
+use estimator::{AnyEstimator, ForceEstimator, GeneratedModel, Method, Model, Parameters};
 
-pub mod header;
+#[macro_use]
+mod functions;
+mod methods;
+mod storage;
 
-/// The result of every fallible call (C: `am_status`).
-#[repr(C)]
+pub use storage::{estimator_storage_bound, ESTIMATOR_ALIGN};
+
+/// `am_method` as C passes it: any `int`, checked against [`METHODS`].
+#[repr(transparent)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum am_status {
-    /// Success.
-    AM_OK = 0,
-    /// An input holds NaN or an infinity.
-    AM_NOT_FINITE = 1,
-    /// A tendon tension is negative.
-    AM_NEGATIVE_TENSION = 2,
-    /// A sample's time does not follow the previous one.
-    AM_TIME_NOT_INCREASING = 3,
-    /// A NULL pointer, an unknown method, a buffer or storage too small, a
-    /// bandwidth that is not finite and positive.
-    AM_INVALID_ARGUMENT = 4,
-    /// Parameters the model refuses (a negative mass, a non-physical inertia).
-    AM_INVALID_PARAMETERS = 5,
-    /// The generated code failed or produced a non-finite value.
-    AM_GENERATED_CODE_FAILED = 6,
-    /// A bug: a panic was caught at the boundary.
-    AM_INTERNAL = 7,
-    /// A spatial model's attitude quaternion has a norm off 1 by more than 1e-3.
-    AM_QUATERNION_NOT_UNIT = 8,
-    /// A sample interval far shorter than the recent ones; the sample was skipped.
-    AM_IRREGULAR_INTERVAL = 9,
-    /// The Kalman filter diverged: reset it.
-    AM_FILTER_DIVERGED = 10,
-}
+pub struct MethodCode(pub c_int);
 
-/// The estimation methods (C: `am_method`), by value: the sample-by-sample ones.
-pub const METHODS: [Method; 7] = [
-    Method::Static,
-    Method::Dynamic,
-    Method::DynamicFiltered,
-    Method::Momentum,
-    Method::ArmOnly,
-    Method::Weighted,
-    Method::Kalman,
-];
+/// `am_status` as C passes it in (`am_status_message`): any `int`.
+#[repr(transparent)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StatusCode(pub c_int);
 
-fn status_of(e: &Error) -> am_status {
-    use estimator::Status;
-    match e.status() {
-        Status::Ok => am_status::AM_OK,
-        Status::NotFinite => am_status::AM_NOT_FINITE,
-        Status::NegativeTension => am_status::AM_NEGATIVE_TENSION,
-        Status::TimeNotIncreasing => am_status::AM_TIME_NOT_INCREASING,
-        Status::InvalidArgument => am_status::AM_INVALID_ARGUMENT,
-        Status::InvalidParameters => am_status::AM_INVALID_PARAMETERS,
-        Status::GeneratedCodeFailed => am_status::AM_GENERATED_CODE_FAILED,
-        Status::Internal => am_status::AM_INTERNAL,
-        Status::QuaternionNotUnit => am_status::AM_QUATERNION_NOT_UNIT,
-        Status::IrregularInterval => am_status::AM_IRREGULAR_INTERVAL,
-        Status::FilterDiverged => am_status::AM_FILTER_DIVERGED,
-    }
-}
+pub use methods::METHODS;
 
-/// A static message for every status (and one for values that are none).
-pub fn message(status: c_int) -> &'static core::ffi::CStr {
-    match status {
-        0 => c"success",
-        1 => c"an input holds NaN or an infinity",
-        2 => c"a tendon tension is negative: a tendon can only pull",
-        3 => c"the sample's time does not follow the previous sample's",
-        4 => c"invalid argument: a NULL pointer, an unknown method, a buffer or storage too small, or a bandwidth that is not finite and positive",
-        5 => c"invalid parameters: a value outside its constraint (e.g. a negative mass) or an inertia that is not a rigid body's",
-        6 => c"the generated code failed or produced a non-finite value",
-        7 => c"internal error (a bug): please report it; reset the estimator before using it again",
-        8 => c"the attitude quaternion's norm is off 1 by more than 1e-3",
-        9 => c"the sample interval is far shorter than the recent ones; the sample was skipped",
-        10 => c"the Kalman filter diverged (innovations far outside their covariance): reset it",
-        _ => c"unknown status",
-    }
-}
-
-/// `const char *am_status_message(am_status status)`.
-#[no_mangle]
-pub extern "C" fn am_status_message(status: c_int) -> *const c_char {
-    message(status).as_ptr()
+/// The message of a status value, `unknown status` for values that are none.
+pub fn message(status: c_int) -> &'static CStr {
+    Status::from_code(status).map_or(c"unknown status", Status::message)
 }
 
 /// Runs `f`, turning a panic into `AM_INTERNAL` (no unwinding into C).
-fn guard(f: impl FnOnce() -> am_status) -> am_status {
-    catch_unwind(AssertUnwindSafe(f)).unwrap_or(am_status::AM_INTERNAL)
+fn guard(f: impl FnOnce() -> Status) -> Status {
+    catch_unwind(AssertUnwindSafe(f)).unwrap_or(Status::Internal)
 }
 
-fn method_of(method: c_int) -> Option<Method> {
-    usize::try_from(method).ok().and_then(|i| METHODS.get(i).copied())
+fn method_of(method: MethodCode) -> Option<Method> {
+    usize::try_from(method.0).ok().and_then(|i| METHODS.get(i)).map(|(m, _)| *m)
 }
 
-/// The estimator behind a C handle.
+/// The estimator behind a C handle; `repr(C)` puts the magic word first,
+/// where a check of a bad pointer reads it.
+#[repr(C)]
 pub struct Handle<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
 {
-    estimator: AnyEstimator<G, NQ, NV, NU, NF>,
+    /// [`Handle::MAGIC`] while the handle is live, 0 once freed.
+    magic: u64,
     /// Made by `_new` (freed by `_free`) rather than `_init` in caller storage.
     on_heap: bool,
+    estimator: AnyEstimator<G, NQ, NV, NU, NF>,
 }
 
-/// Reads a model's parameter vector (NP values), or its defaults for NULL.
-///
-/// # Safety
-/// `p` is NULL or points to NP readable doubles.
-unsafe fn model_from<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    p: *const f64,
-) -> Result<Model<G, NQ, NV, NU, NF>, am_status> {
-    let mut params = G::Params::default();
-    if !p.is_null() {
-        let n = params.as_slice().len();
-        // SAFETY: the caller provides NP doubles (documented in am.h).
-        params.as_mut_slice().copy_from_slice(unsafe { core::slice::from_raw_parts(p, n) });
+/// FNV-1a of a model's name: what makes one model's magic differ from another's.
+const fn name_hash(name: &str) -> u64 {
+    let bytes = name.as_bytes();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut i = 0;
+    while i < bytes.len() {
+        h = (h ^ bytes[i] as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        i += 1;
     }
-    Model::new(params).map_err(|e| status_of(&e))
+    h
 }
 
-/// # Safety
-/// `parameters` is NULL or points to NP doubles.
-unsafe fn create<
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    Handle<G, NQ, NV, NU, NF>
+{
+    /// The live handle's magic word: "am_estim" mixed with the model's name.
+    const MAGIC: u64 = 0x616d_5f65_7374_696d ^ name_hash(G::NAME);
+}
+
+/// Fails the build when an estimator of model `G` would not fit the static
+/// storage that the header's `AM_<MODEL>_ESTIMATOR_SIZE` reserves.
+const fn check_storage<
     G: GeneratedModel<NQ, NV, NU, NF>,
     const NQ: usize,
     const NV: usize,
     const NU: usize,
     const NF: usize,
->(
-    method: c_int,
-    parameters: *const f64,
-    bandwidth_hz: f64,
-    on_heap: bool,
-) -> Result<Handle<G, NQ, NV, NU, NF>, am_status> {
-    let method = method_of(method).ok_or(am_status::AM_INVALID_ARGUMENT)?;
-    // SAFETY: forwarded from the caller.
-    let model = unsafe { model_from::<G, NQ, NV, NU, NF>(parameters)? };
-    let estimator = AnyEstimator::new(method, model, bandwidth_hz).map_err(|e| status_of(&e))?;
-    Ok(Handle { estimator, on_heap })
-}
-
-/// `_new`: a heap-allocated estimator in `*out`.
-///
-/// # Safety
-/// As documented in am.h: `parameters` NULL or NP doubles, `out` NULL or writable.
-pub unsafe fn new<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    method: c_int,
-    parameters: *const f64,
-    bandwidth_hz: f64,
-    out: *mut *mut Handle<G, NQ, NV, NU, NF>,
-) -> am_status {
-    guard(|| {
-        if out.is_null() {
-            return am_status::AM_INVALID_ARGUMENT;
+>() {
+    use core::mem::{align_of, size_of};
+    let works = [
+        size_of::<G::Work>(),
+        size_of::<G::StaticWork>(),
+        size_of::<G::DynamicWork>(),
+        size_of::<G::ObserverWork>(),
+        size_of::<G::FilterWork>(),
+    ];
+    let mut work = 0;
+    let mut i = 0;
+    while i < works.len() {
+        if works[i] > work {
+            work = works[i];
         }
+        i += 1;
+    }
+    let np = size_of::<G::Params>() / size_of::<f64>();
+    let bound = estimator_storage_bound(NQ, NV, NU, NF, np, work / size_of::<f64>());
+    assert!(
+        size_of::<Handle<G, NQ, NV, NU, NF>>() <= bound,
+        "an estimator outgrew capi/src/storage.rs's bound: raise it, then make codegen"
+    );
+    assert!(align_of::<Handle<G, NQ, NV, NU, NF>>() <= ESTIMATOR_ALIGN, "an estimator needs more than ESTIMATOR_ALIGN");
+}
+
+/// The generic implementation of every C function, one per row of the
+/// table in `functions.rs`, under the same name.
+mod imp {
+    use super::*;
+
+    /// Reads a model's parameter vector (NP values), or its defaults for NULL.
+    ///
+    /// # Safety
+    /// `p` is NULL or points to NP readable doubles.
+    unsafe fn model_from<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        p: *const f64,
+    ) -> Result<Model<G, NQ, NV, NU, NF>, Status> {
+        let mut params = G::Params::default();
+        if !p.is_null() {
+            let n = params.as_slice().len();
+            // SAFETY: the caller provides NP doubles (documented in am.h).
+            params.as_mut_slice().copy_from_slice(unsafe { core::slice::from_raw_parts(p, n) });
+        }
+        Model::new(params).map_err(|e| e.status())
+    }
+
+    /// # Safety
+    /// `parameters` is NULL or points to NP doubles.
+    unsafe fn create<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        method: MethodCode,
+        parameters: *const f64,
+        bandwidth_hz: f64,
+        on_heap: bool,
+    ) -> Result<Handle<G, NQ, NV, NU, NF>, Status> {
+        let method = method_of(method).ok_or(Status::InvalidArgument)?;
         // SAFETY: forwarded from the caller.
-        match unsafe { create::<G, NQ, NV, NU, NF>(method, parameters, bandwidth_hz, true) } {
-            Ok(handle) => {
-                // SAFETY: out is non-NULL and writable.
-                unsafe { *out = Box::into_raw(Box::new(handle)) };
-                am_status::AM_OK
+        let model = unsafe { model_from::<G, NQ, NV, NU, NF>(parameters)? };
+        let estimator = AnyEstimator::new(method, model, bandwidth_hz).map_err(|e| e.status())?;
+        Ok(Handle { magic: Handle::<G, NQ, NV, NU, NF>::MAGIC, estimator, on_heap })
+    }
+
+    /// Whether `e` points at a live handle of model `G`.
+    ///
+    /// # Safety
+    /// `e` is NULL or points to readable memory of a handle's size.
+    unsafe fn live<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        e: *const Handle<G, NQ, NV, NU, NF>,
+    ) -> bool {
+        if e.is_null() || !e.is_aligned() {
+            return false;
+        }
+        // SAFETY: non-NULL, aligned and readable (caller contract); volatile
+        // so that a freed handle's cleared word is really read.
+        let magic = unsafe { core::ptr::addr_of!((*e).magic).read_volatile() };
+        magic == Handle::<G, NQ, NV, NU, NF>::MAGIC
+    }
+
+    /// Runs `f` on the estimator behind a live handle.
+    ///
+    /// # Safety
+    /// `e` is NULL or a handle-sized region (caller contract).
+    unsafe fn with<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        e: *mut Handle<G, NQ, NV, NU, NF>,
+        f: impl FnOnce(&mut AnyEstimator<G, NQ, NV, NU, NF>) -> Status,
+    ) -> Status {
+        guard(|| {
+            // SAFETY: forwarded from the caller.
+            if !unsafe { live(e) } {
+                return Status::InvalidArgument;
             }
-            Err(status) => status,
-        }
-    })
-}
+            // SAFETY: a live handle, used by one thread (caller contract).
+            match unsafe { e.as_mut() } {
+                Some(handle) => f(&mut handle.estimator),
+                None => Status::InvalidArgument,
+            }
+        })
+    }
 
-/// `_init`: an estimator built in caller-provided storage.
-///
-/// # Safety
-/// As documented in am.h: `storage` NULL or `size` writable bytes.
-pub unsafe fn init<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    storage: *mut c_void,
-    size: usize,
-    method: c_int,
-    parameters: *const f64,
-    bandwidth_hz: f64,
-    out: *mut *mut Handle<G, NQ, NV, NU, NF>,
-) -> am_status {
-    guard(|| {
-        let align = core::mem::align_of::<Handle<G, NQ, NV, NU, NF>>();
-        if storage.is_null()
-            || out.is_null()
-            || size < core::mem::size_of::<Handle<G, NQ, NV, NU, NF>>()
-            || (storage as usize) % align != 0
-        {
-            return am_status::AM_INVALID_ARGUMENT;
-        }
-        // SAFETY: forwarded from the caller.
-        match unsafe { create::<G, NQ, NV, NU, NF>(method, parameters, bandwidth_hz, false) } {
-            Ok(handle) => {
-                let slot = storage.cast::<Handle<G, NQ, NV, NU, NF>>();
-                // SAFETY: storage is large enough, aligned and writable (checked
-                // above); the handle owns no heap memory, so it never needs dropping.
+    fn name_at(names: &[&'static CStr], i: usize) -> *const c_char {
+        names.get(i).map_or(core::ptr::null(), |n| n.as_ptr())
+    }
+
+    /// # Safety
+    /// None: reads static data only.
+    pub unsafe fn parameter_name<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        i: usize,
+    ) -> *const c_char {
+        name_at(G::PARAMETER_CNAMES, i)
+    }
+
+    /// # Safety
+    /// None: reads static data only.
+    pub unsafe fn coordinate_name<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        i: usize,
+    ) -> *const c_char {
+        name_at(&G::COORDINATE_CNAMES, i)
+    }
+
+    /// # Safety
+    /// None: reads static data only.
+    pub unsafe fn velocity_name<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        i: usize,
+    ) -> *const c_char {
+        name_at(&G::VELOCITY_CNAMES, i)
+    }
+
+    /// # Safety
+    /// None: reads static data only.
+    pub unsafe fn input_name<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        i: usize,
+    ) -> *const c_char {
+        name_at(&G::INPUT_CNAMES, i)
+    }
+
+    /// # Safety
+    /// `p` is NULL or `len` writable doubles.
+    pub unsafe fn default_parameters<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        p: *mut f64,
+        len: usize,
+    ) -> Status {
+        guard(|| {
+            let defaults = G::Params::default();
+            let values = defaults.as_slice();
+            if p.is_null() || len < values.len() {
+                return Status::InvalidArgument;
+            }
+            // SAFETY: p has at least len >= NP writable doubles.
+            unsafe { core::slice::from_raw_parts_mut(p, values.len()) }.copy_from_slice(values);
+            Status::Ok
+        })
+    }
+
+    /// # Safety
+    /// `parameters` NULL or NP doubles, `out` NULL or writable.
+    pub unsafe fn estimator_new<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        method: MethodCode,
+        parameters: *const f64,
+        bandwidth_hz: f64,
+        out: *mut *mut Handle<G, NQ, NV, NU, NF>,
+    ) -> Status {
+        guard(|| {
+            if out.is_null() {
+                return Status::InvalidArgument;
+            }
+            // SAFETY: forwarded from the caller.
+            match unsafe { create::<G, NQ, NV, NU, NF>(method, parameters, bandwidth_hz, true) } {
+                Ok(handle) => {
+                    // SAFETY: out is non-NULL and writable.
+                    unsafe { *out = Box::into_raw(Box::new(handle)) };
+                    Status::Ok
+                }
+                Err(status) => status,
+            }
+        })
+    }
+
+    /// # Safety
+    /// `e` is NULL or a handle-sized region.
+    pub unsafe fn estimator_free<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        e: *mut Handle<G, NQ, NV, NU, NF>,
+    ) {
+        let _ = guard(|| {
+            // SAFETY: forwarded from the caller.
+            if !unsafe { live(e) } {
+                return Status::InvalidArgument;
+            }
+            // SAFETY: a live handle (checked above).
+            if unsafe { (*e).on_heap } {
+                // SAFETY: live, so made by Box::into_raw in `estimator_new`;
+                // the cleared word makes a later call with it fail cleanly
+                // while the allocator leaves the memory alone.
                 unsafe {
-                    slot.write(handle);
-                    *out = slot;
+                    core::ptr::addr_of_mut!((*e).magic).write_volatile(0);
+                    drop(Box::from_raw(e));
                 }
-                am_status::AM_OK
             }
-            Err(status) => status,
-        }
-    })
-}
+            Status::Ok
+        });
+    }
 
-/// `_free`: drops a heap estimator; NULL and storage-initialised handles are left alone.
-///
-/// # Safety
-/// `e` is NULL or a live handle from `_new` or `_init`.
-pub unsafe fn free<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    e: *mut Handle<G, NQ, NV, NU, NF>,
-) {
-    let _ = guard(|| {
-        // SAFETY: e is NULL or a live handle (caller contract).
-        if let Some(handle) = unsafe { e.as_ref() } {
-            if handle.on_heap {
-                // SAFETY: made by Box::into_raw in `new`.
-                drop(unsafe { Box::from_raw(e) });
+    /// # Safety
+    /// `e` is NULL or a handle-sized region.
+    pub unsafe fn estimator_reset<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        e: *mut Handle<G, NQ, NV, NU, NF>,
+    ) -> Status {
+        // SAFETY: forwarded from the caller.
+        unsafe {
+            with(e, |est| {
+                est.reset();
+                Status::Ok
+            })
+        }
+    }
+
+    /// # Safety
+    /// `e` is NULL or a handle-sized region, `parameters` NULL or NP doubles.
+    pub unsafe fn estimator_set_parameters<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        e: *mut Handle<G, NQ, NV, NU, NF>,
+        parameters: *const f64,
+    ) -> Status {
+        if parameters.is_null() {
+            return Status::InvalidArgument;
+        }
+        // SAFETY: forwarded from the caller; parameters is non-NULL.
+        unsafe {
+            with(e, |est| match model_from::<G, NQ, NV, NU, NF>(parameters) {
+                Ok(model) => {
+                    est.set_model(model);
+                    Status::Ok
+                }
+                Err(status) => status,
+            })
+        }
+    }
+
+    /// # Safety
+    /// `e` is NULL or a handle-sized region; q, v, u NULL or NQ, NV, NU
+    /// doubles; force NULL or NF writable doubles; sigma_min and
+    /// has_estimate NULL or writable.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub unsafe fn estimator_update<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        e: *mut Handle<G, NQ, NV, NU, NF>,
+        t: f64,
+        q: *const f64,
+        v: *const f64,
+        u: *const f64,
+        force: *mut f64,
+        sigma_min: *mut f64,
+        has_estimate: *mut c_int,
+    ) -> Status {
+        if q.is_null() || v.is_null() || u.is_null() || force.is_null() || has_estimate.is_null() {
+            return Status::InvalidArgument;
+        }
+        // SAFETY: the arrays have the documented lengths (caller contract).
+        let (q, v, u) = unsafe {
+            (
+                SVector::<f64, NQ>::from_column_slice(core::slice::from_raw_parts(q, NQ)),
+                SVector::<f64, NV>::from_column_slice(core::slice::from_raw_parts(v, NV)),
+                SVector::<f64, NU>::from_column_slice(core::slice::from_raw_parts(u, NU)),
+            )
+        };
+        // SAFETY: forwarded from the caller; the output pointers are
+        // non-NULL (sigma_min may be NULL and is then skipped).
+        unsafe {
+            with(e, |est| match est.update(t, &q, &v, &u) {
+                Ok(Some(estimate)) => {
+                    core::slice::from_raw_parts_mut(force, NF).copy_from_slice(estimate.force.as_slice());
+                    if !sigma_min.is_null() {
+                        *sigma_min = estimate.sigma_min();
+                    }
+                    *has_estimate = 1;
+                    Status::Ok
+                }
+                Ok(None) => {
+                    *has_estimate = 0;
+                    Status::Ok
+                }
+                Err(error) => error.status(),
+            })
+        }
+    }
+
+    /// # Safety
+    /// None.
+    pub unsafe fn estimator_size<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >() -> usize {
+        core::mem::size_of::<Handle<G, NQ, NV, NU, NF>>()
+    }
+
+    /// # Safety
+    /// None.
+    pub unsafe fn estimator_align<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >() -> usize {
+        core::mem::align_of::<Handle<G, NQ, NV, NU, NF>>()
+    }
+
+    /// # Safety
+    /// `storage` NULL or `size` writable bytes; `parameters` NULL or NP
+    /// doubles; `out` NULL or writable.
+    pub unsafe fn estimator_init<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        storage: *mut c_void,
+        size: usize,
+        method: MethodCode,
+        parameters: *const f64,
+        bandwidth_hz: f64,
+        out: *mut *mut Handle<G, NQ, NV, NU, NF>,
+    ) -> Status {
+        guard(|| {
+            let slot = storage.cast::<Handle<G, NQ, NV, NU, NF>>();
+            if storage.is_null()
+                || out.is_null()
+                || size < core::mem::size_of::<Handle<G, NQ, NV, NU, NF>>()
+                || !slot.is_aligned()
+            {
+                return Status::InvalidArgument;
             }
-        }
-        am_status::AM_OK
-    });
-}
-
-/// # Safety
-/// `e` is NULL or a live handle.
-unsafe fn with<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    e: *mut Handle<G, NQ, NV, NU, NF>,
-    f: impl FnOnce(&mut AnyEstimator<G, NQ, NV, NU, NF>) -> am_status,
-) -> am_status {
-    guard(|| {
-        // SAFETY: e is NULL or a live handle, used by one thread (caller contract).
-        match unsafe { e.as_mut() } {
-            Some(handle) => f(&mut handle.estimator),
-            None => am_status::AM_INVALID_ARGUMENT,
-        }
-    })
-}
-
-/// `_reset`: forgets every sample.
-///
-/// # Safety
-/// `e` is NULL or a live handle.
-pub unsafe fn reset<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    e: *mut Handle<G, NQ, NV, NU, NF>,
-) -> am_status {
-    // SAFETY: forwarded from the caller.
-    unsafe {
-        with(e, |est| {
-            est.reset();
-            am_status::AM_OK
+            // SAFETY: forwarded from the caller.
+            match unsafe { create::<G, NQ, NV, NU, NF>(method, parameters, bandwidth_hz, false) } {
+                Ok(handle) => {
+                    // SAFETY: storage is large enough, aligned and writable
+                    // (checked above); the handle owns no heap memory, so it
+                    // never needs dropping.
+                    unsafe {
+                        slot.write(handle);
+                        *out = slot;
+                    }
+                    Status::Ok
+                }
+                Err(status) => status,
+            }
         })
     }
-}
 
-/// `_set_parameters`: new parameters (NP doubles), validated; the state is kept.
-///
-/// # Safety
-/// `e` is NULL or a live handle, `parameters` NULL or NP doubles.
-pub unsafe fn set_parameters<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    e: *mut Handle<G, NQ, NV, NU, NF>,
-    parameters: *const f64,
-) -> am_status {
-    if parameters.is_null() {
-        return am_status::AM_INVALID_ARGUMENT;
-    }
-    // SAFETY: forwarded from the caller; parameters is non-NULL.
-    unsafe {
-        with(e, |est| match model_from::<G, NQ, NV, NU, NF>(parameters) {
-            Ok(model) => {
-                est.set_model(model);
-                am_status::AM_OK
-            }
-            Err(status) => status,
-        })
+    /// # Safety
+    /// None: returns static strings.
+    pub unsafe fn status_message(status: StatusCode) -> *const c_char {
+        message(status.0).as_ptr()
     }
 }
 
-/// `_update`: one sample.
-///
-/// # Safety
-/// `e` is NULL or a live handle; q, v, u NULL or NQ, NV, NU doubles;
-/// force NULL or NF writable doubles; sigma_min and has_estimate NULL or writable.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-pub unsafe fn update<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    e: *mut Handle<G, NQ, NV, NU, NF>,
-    t: f64,
-    q: *const f64,
-    v: *const f64,
-    u: *const f64,
-    force: *mut f64,
-    sigma_min: *mut f64,
-    has_estimate: *mut c_int,
-) -> am_status {
-    if q.is_null() || v.is_null() || u.is_null() || force.is_null() || has_estimate.is_null() {
-        return am_status::AM_INVALID_ARGUMENT;
-    }
-    // SAFETY: the arrays have the documented lengths (caller contract).
-    let (q, v, u) = unsafe {
-        (
-            SVector::<f64, NQ>::from_column_slice(core::slice::from_raw_parts(q, NQ)),
-            SVector::<f64, NV>::from_column_slice(core::slice::from_raw_parts(v, NV)),
-            SVector::<f64, NU>::from_column_slice(core::slice::from_raw_parts(u, NU)),
-        )
+/// Defines one row of the per-model table for one model.
+macro_rules! define_model_function {
+    ($model:ident, $ty:ty, $nq:literal, $nv:literal, $nu:literal, $nf:literal;
+     doc: $doc:literal, c: ($ret:literal, $params:literal),
+     fn $name:ident($($arg:ident: $t:ty),*) -> $r:ty;) => {
+        #[doc = concat!("`am_", stringify!($model), "_", stringify!($name), "`: see `include/am.h`.")]
+        ///
+        /// # Safety
+        /// The contract that `include/am.h` states for it.
+        #[export_name = concat!("am_", stringify!($model), "_", stringify!($name))]
+        pub unsafe extern "C" fn $name($($arg: $t),*) -> $r {
+            // SAFETY: forwarded from the caller.
+            unsafe { $crate::imp::$name::<$ty, $nq, $nv, $nu, $nf>($($arg),*) }
+        }
     };
-    // SAFETY: forwarded from the caller; the output pointers are non-NULL
-    // (sigma_min may be NULL and is then skipped).
-    unsafe {
-        with(e, |est| match est.update(t, &q, &v, &u) {
-            Ok(Some(estimate)) => {
-                core::slice::from_raw_parts_mut(force, NF).copy_from_slice(estimate.force.as_slice());
-                if !sigma_min.is_null() {
-                    *sigma_min = estimate.sigma_min();
-                }
-                *has_estimate = 1;
-                am_status::AM_OK
-            }
-            Ok(None) => {
-                *has_estimate = 0;
-                am_status::AM_OK
-            }
-            Err(error) => status_of(&error),
-        })
-    }
 }
 
-/// `_default_parameters`: the geometry file's parameters into `p` (len >= NP).
-///
-/// # Safety
-/// `p` is NULL or `len` writable doubles.
-pub unsafe fn default_parameters<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    p: *mut f64,
-    len: usize,
-) -> am_status {
-    guard(|| {
-        let defaults = G::Params::default();
-        let values = defaults.as_slice();
-        if p.is_null() || len < values.len() {
-            return am_status::AM_INVALID_ARGUMENT;
+/// Defines one row of the global table.
+macro_rules! define_global_function {
+    (doc: $doc:literal, c: ($ret:literal, $params:literal), fn $name:ident($($arg:ident: $t:ty),*) -> $r:ty;) => {
+        #[doc = concat!("`am_", stringify!($name), "`: see `include/am.h`.")]
+        ///
+        /// # Safety
+        /// The contract that `include/am.h` states for it.
+        #[export_name = concat!("am_", stringify!($name))]
+        pub unsafe extern "C" fn $name($($arg: $t),*) -> $r {
+            // SAFETY: forwarded from the caller.
+            unsafe { imp::$name($($arg),*) }
         }
-        // SAFETY: p has at least len >= NP writable doubles.
-        unsafe { core::slice::from_raw_parts_mut(p, values.len()) }.copy_from_slice(values);
-        am_status::AM_OK
-    })
+    };
 }
 
-fn name_at(names: &[&'static core::ffi::CStr], i: usize) -> *const c_char {
-    names.get(i).map_or(core::ptr::null(), |n| n.as_ptr())
-}
+am_global_functions!(define_global_function!());
 
-/// The C functions of one model, with its prefix.
+/// The C functions of one model, in a module named after it.
 macro_rules! model_api {
     ($name:ident, $ty:ty, $nq:literal, $nv:literal, $nu:literal, $nf:literal) => {
-        paste::paste! {
-            #[doc = concat!("`am_", stringify!($name), "_estimator`: the opaque estimator of model `", stringify!($name), "`.")]
-            pub type [<am_ $name _estimator>] = Handle<$ty, $nq, $nv, $nu, $nf>;
+        #[doc = concat!("The C functions of model `", stringify!($name), "` (`am_", stringify!($name), "_*`).")]
+        pub mod $name {
+            #[allow(unused_imports)]
+            use core::ffi::{c_char, c_int, c_void};
 
-            #[doc = "The name of parameter `i`, or NULL past the end."]
-            #[no_mangle]
-            pub extern "C" fn [<am_ $name _parameter_name>](i: usize) -> *const c_char {
-                name_at(<$ty as GeneratedModel<$nq, $nv, $nu, $nf>>::PARAMETER_CNAMES, i)
-            }
+            #[allow(unused_imports)]
+            use $crate::{MethodCode, Status};
 
-            #[doc = "The name of coordinate `i` (a log column), or NULL past the end."]
-            #[no_mangle]
-            pub extern "C" fn [<am_ $name _coordinate_name>](i: usize) -> *const c_char {
-                name_at(&<$ty as GeneratedModel<$nq, $nv, $nu, $nf>>::COORDINATE_CNAMES, i)
-            }
+            #[doc = concat!("`am_", stringify!($name), "_estimator`: the model's opaque estimator.")]
+            pub type Estimator = $crate::Handle<$ty, $nq, $nv, $nu, $nf>;
 
-            #[doc = "The name of speed `i` (a log column), or NULL past the end."]
-            #[no_mangle]
-            pub extern "C" fn [<am_ $name _velocity_name>](i: usize) -> *const c_char {
-                name_at(&<$ty as GeneratedModel<$nq, $nv, $nu, $nf>>::VELOCITY_CNAMES, i)
-            }
+            const _: () = $crate::check_storage::<$ty, $nq, $nv, $nu, $nf>();
 
-            #[doc = "The name of input `i` (a log column), or NULL past the end."]
-            #[no_mangle]
-            pub extern "C" fn [<am_ $name _input_name>](i: usize) -> *const c_char {
-                name_at(&<$ty as GeneratedModel<$nq, $nv, $nu, $nf>>::INPUT_CNAMES, i)
-            }
-
-            #[doc = "The geometry file's parameters."]
-            /// # Safety
-            /// `p` is NULL or `len` writable doubles.
-            #[no_mangle]
-            pub unsafe extern "C" fn [<am_ $name _default_parameters>](p: *mut f64, len: usize) -> am_status {
-                // SAFETY: forwarded from the caller.
-                unsafe { default_parameters::<$ty, $nq, $nv, $nu, $nf>(p, len) }
-            }
-
-            #[doc = "A new heap estimator."]
-            /// # Safety
-            /// See am.h.
-            #[no_mangle]
-            pub unsafe extern "C" fn [<am_ $name _estimator_new>](
-                method: c_int,
-                parameters: *const f64,
-                bandwidth_hz: f64,
-                out: *mut *mut [<am_ $name _estimator>],
-            ) -> am_status {
-                // SAFETY: forwarded from the caller.
-                unsafe { new::<$ty, $nq, $nv, $nu, $nf>(method, parameters, bandwidth_hz, out) }
-            }
-
-            #[doc = "Frees a heap estimator; NULL is a no-op."]
-            /// # Safety
-            /// See am.h.
-            #[no_mangle]
-            pub unsafe extern "C" fn [<am_ $name _estimator_free>](e: *mut [<am_ $name _estimator>]) {
-                // SAFETY: forwarded from the caller.
-                unsafe { free::<$ty, $nq, $nv, $nu, $nf>(e) }
-            }
-
-            #[doc = "Forgets every sample."]
-            /// # Safety
-            /// See am.h.
-            #[no_mangle]
-            pub unsafe extern "C" fn [<am_ $name _estimator_reset>](e: *mut [<am_ $name _estimator>]) -> am_status {
-                // SAFETY: forwarded from the caller.
-                unsafe { reset::<$ty, $nq, $nv, $nu, $nf>(e) }
-            }
-
-            #[doc = "New parameters, state kept."]
-            /// # Safety
-            /// See am.h.
-            #[no_mangle]
-            pub unsafe extern "C" fn [<am_ $name _estimator_set_parameters>](
-                e: *mut [<am_ $name _estimator>],
-                parameters: *const f64,
-            ) -> am_status {
-                // SAFETY: forwarded from the caller.
-                unsafe { set_parameters::<$ty, $nq, $nv, $nu, $nf>(e, parameters) }
-            }
-
-            #[doc = "One sample."]
-            /// # Safety
-            /// See am.h.
-            #[allow(clippy::too_many_arguments)]
-            #[no_mangle]
-            pub unsafe extern "C" fn [<am_ $name _estimator_update>](
-                e: *mut [<am_ $name _estimator>],
-                t: f64,
-                q: *const f64,
-                v: *const f64,
-                u: *const f64,
-                force: *mut f64,
-                sigma_min: *mut f64,
-                has_estimate: *mut c_int,
-            ) -> am_status {
-                // SAFETY: forwarded from the caller.
-                unsafe { update::<$ty, $nq, $nv, $nu, $nf>(e, t, q, v, u, force, sigma_min, has_estimate) }
-            }
-
-            #[doc = "Bytes of storage `_init` needs."]
-            #[no_mangle]
-            pub extern "C" fn [<am_ $name _estimator_size>]() -> usize {
-                core::mem::size_of::<[<am_ $name _estimator>]>()
-            }
-
-            #[doc = "Alignment the storage of `_init` needs."]
-            #[no_mangle]
-            pub extern "C" fn [<am_ $name _estimator_align>]() -> usize {
-                core::mem::align_of::<[<am_ $name _estimator>]>()
-            }
-
-            #[doc = "An estimator in caller storage (no heap)."]
-            /// # Safety
-            /// See am.h.
-            #[no_mangle]
-            pub unsafe extern "C" fn [<am_ $name _estimator_init>](
-                storage: *mut c_void,
-                size: usize,
-                method: c_int,
-                parameters: *const f64,
-                bandwidth_hz: f64,
-                out: *mut *mut [<am_ $name _estimator>],
-            ) -> am_status {
-                // SAFETY: forwarded from the caller.
-                unsafe { init::<$ty, $nq, $nv, $nu, $nf>(storage, size, method, parameters, bandwidth_hz, out) }
-            }
+            am_model_functions!(define_model_function!($name, $ty, $nq, $nv, $nu, $nf;));
         }
     };
 }
@@ -565,20 +605,29 @@ mod tests {
 
     #[test]
     fn every_status_has_its_own_message() {
-        let messages: Vec<&str> = (0..11).map(|s| message(s).to_str().unwrap()).collect();
+        let messages: Vec<&str> = Status::ALL.iter().map(|s| message(*s as c_int).to_str().unwrap()).collect();
         for (i, m) in messages.iter().enumerate() {
             assert!(!messages[..i].contains(m), "status {i} shares its message");
         }
-        assert_eq!(message(11).to_str().unwrap(), "unknown status");
+        let past = Status::ALL.len() as c_int;
+        assert_eq!(message(past).to_str().unwrap(), "unknown status");
         assert_eq!(message(-1).to_str().unwrap(), "unknown status");
     }
 
     #[test]
     fn unknown_methods_are_refused() {
-        assert_eq!(method_of(0), Some(Method::Static));
-        assert_eq!(method_of(5), Some(Method::Weighted));
-        assert_eq!(method_of(6), Some(Method::Kalman));
-        assert_eq!(method_of(7), None);
-        assert_eq!(method_of(-1), None);
+        assert_eq!(method_of(MethodCode(0)), Some(Method::Static));
+        assert_eq!(method_of(MethodCode(5)), Some(Method::Weighted));
+        assert_eq!(method_of(MethodCode(6)), Some(Method::Kalman));
+        assert_eq!(method_of(MethodCode(7)), None);
+        assert_eq!(method_of(MethodCode(-1)), None);
+    }
+
+    #[test]
+    fn magic_words_differ_between_models() {
+        assert_ne!(
+            Handle::<estimator::planar4::Planar4, 7, 7, 4, 2>::MAGIC,
+            Handle::<estimator::planar2::Planar2, 5, 5, 4, 2>::MAGIC
+        );
     }
 }

@@ -206,9 +206,55 @@ static void spatial_quaternion(void) {
     am_spatial4_estimator_free(e);
 }
 
+/* A handle that is not a live estimator of its model is refused, never used:
+ * never initialised, freed, or another model's. The size macros reserve
+ * enough static storage. */
+static void handles_are_checked(void) {
+    CHECK(am_planar4_estimator_size() <= AM_PLANAR4_ESTIMATOR_SIZE);
+    CHECK(am_planar4_estimator_align() <= AM_PLANAR4_ESTIMATOR_ALIGN);
+    CHECK(am_planar2_estimator_size() <= AM_PLANAR2_ESTIMATOR_SIZE);
+    CHECK(am_spatial4_estimator_size() <= AM_SPATIAL4_ESTIMATOR_SIZE);
+    CHECK(am_spatial4_estimator_align() <= AM_SPATIAL4_ESTIMATOR_ALIGN);
+    CHECK(am_hexa3_estimator_size() <= AM_HEXA3_ESTIMATOR_SIZE);
+
+    static alignas(AM_PLANAR4_ESTIMATOR_ALIGN) unsigned char storage[AM_PLANAR4_ESTIMATOR_SIZE];
+    double q[AM_PLANAR4_NQ], v[AM_PLANAR4_NV], u[AM_PLANAR4_NU], f[2] = {7, 7}, sigma = 7;
+    int has = 7;
+    sample(0, q, v, u);
+    am_planar4_estimator *never = (am_planar4_estimator *)storage; /* zeroed, never initialised */
+    EXPECT(am_planar4_estimator_update(never, 0.0, q, v, u, f, &sigma, &has), AM_INVALID_ARGUMENT);
+    EXPECT(am_planar4_estimator_reset(never), AM_INVALID_ARGUMENT);
+    memset(storage, 0xa5, sizeof storage); /* garbage */
+    EXPECT(am_planar4_estimator_update(never, 0.0, q, v, u, f, &sigma, &has), AM_INVALID_ARGUMENT);
+    CHECK(has == 7 && f[0] == 7 && sigma == 7);
+    am_planar4_estimator_free(never); /* not live: a no-op, not a free of static storage */
+
+    am_planar4_estimator *e = NULL;
+    EXPECT(am_planar4_estimator_init(storage, sizeof storage, AM_METHOD_MOMENTUM, NULL, 10.0, &e), AM_OK);
+    EXPECT(am_planar4_estimator_update(e, 0.0, q, v, u, f, &sigma, &has), AM_OK);
+
+    /* Another model's handle. */
+    am_spatial4_estimator *other = NULL;
+    EXPECT(am_spatial4_estimator_new(AM_METHOD_STATIC, NULL, 10.0, &other), AM_OK);
+    EXPECT(am_planar4_estimator_update((am_planar4_estimator *)(void *)other, 1e-3, q, v, u, f, &sigma, &has),
+           AM_INVALID_ARGUMENT);
+    EXPECT(am_planar4_estimator_reset((am_planar4_estimator *)(void *)other), AM_INVALID_ARGUMENT);
+    am_spatial4_estimator_free(other);
+
+    /* A freed handle: its magic word is cleared before its memory goes back
+     * (reading it afterwards is what a buggy caller does; the library
+     * refuses it as long as the allocator has not reused the memory). */
+    am_planar4_estimator *freed = NULL;
+    EXPECT(am_planar4_estimator_new(AM_METHOD_MOMENTUM, NULL, 10.0, &freed), AM_OK);
+    am_planar4_estimator_free(freed);
+    EXPECT(am_planar4_estimator_reset(freed), AM_INVALID_ARGUMENT);
+    am_planar4_estimator_free(freed); /* a double free is refused too */
+}
+
 int main(void) {
     names_and_defaults();
     construction();
+    handles_are_checked();
     for (int m = AM_METHOD_STATIC; m <= AM_METHOD_WEIGHTED; m++) {
         bad_samples_change_nothing((am_method)m);
     }

@@ -63,9 +63,9 @@ def _io(sparsity: ca.Sparsity, name: str) -> dict:
     return {"name": name, "rows": sparsity.size1(), "cols": sparsity.size2()}
 
 
-def _function_entry(f: ca.Function) -> dict:
+def _function_entry(f: ca.Function, model: str) -> dict:
     return {
-        "name": f.name().split("_", 1)[1],
+        "name": f.name().removeprefix(functions.symbol_prefix(model)),
         "symbol": f.name(),
         "inputs": [_io(f.sparsity_in(i), f.name_in(i)) for i in range(f.n_in())],
         "outputs": [_io(f.sparsity_out(i), f.name_out(i)) for i in range(f.n_out())],
@@ -131,16 +131,19 @@ def emit_model(geometry_path: Path) -> Emitted:
     banner = _banner(geom, geometry_sha, codegen_sha)
 
     with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator(geom.name, {"with_header": True, "with_export": True, "verbose": True})
+        # The generator's name prefixes CasADi's own symbols (its version
+        # query, its internal helpers): `am_<model>` like the functions.
+        unit = functions.symbol_prefix(geom.name).rstrip("_")
+        cg = ca.CodeGenerator(unit, {"with_header": True, "with_export": True, "verbose": True})
         for f in funcs:
             cg.add(f)
         cg.generate(tmp + "/")
-        c_src = (Path(tmp) / f"{geom.name}.c").read_text()
-        h_src = (Path(tmp) / f"{geom.name}.h").read_text()
+        c_src = (Path(tmp) / f"{unit}.c").read_text()
+        h_src = (Path(tmp) / f"{unit}.h").read_text()
     c_src = _internal_helpers(c_src, geom.name)
 
     c_banner = "/*\n" + "".join(f" * {line}\n" for line in banner) + " */\n"
-    entries = [_function_entry(f) for f in funcs]
+    entries = [_function_entry(f, geom.name) for f in funcs]
     manifest = {
         "@generated": " ".join(banner),
         "model": geom.name,

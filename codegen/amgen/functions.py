@@ -41,6 +41,13 @@ WORK_GROUPS = {
 }
 
 
+def symbol_prefix(model: str) -> str:
+    """Every C symbol the generated code exports starts with this: `am_`
+    (the C ABI's namespace) and the model's name, so that two models, or the
+    estimator and other CasADi code in one flight stack, never collide."""
+    return f"am_{model}_"
+
+
 def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.Function]:
     q, v, vd, u, P = t.q, t.v, t.vd, t.u, p.sym
     dense = ca.densify
@@ -48,7 +55,7 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
     def fn(name, inputs, outputs):
         """inputs/outputs: lists of (name, expression)."""
         return ca.Function(
-            f"{model}_{name}",
+            symbol_prefix(model) + name,
             [e for _, e in inputs], [dense(ca.SX(e)) for _, e in outputs],
             [n for n, _ in inputs], [n for n, _ in outputs],
             FUNCTION_OPTIONS,
@@ -159,6 +166,6 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
            [("vd", vd_forward), ("M", t.M_kane), ("dr_dq", dr_dq), ("dr_dv", dr_dv), ("J_EE", t.J_EE),
             ("thrust_force", thrust_force)]),
     ]
-    names = [f.name().split("_", 1)[1] for f in funcs]
+    names = [f.name().removeprefix(symbol_prefix(model)) for f in funcs]
     assert names == FUNCTION_NAMES, names
     return funcs

@@ -35,14 +35,14 @@ from pathlib import Path
 SCHEMA_VERSION = 2
 BASE_KINDS = ("planar", "spatial")
 _IDENT = re.compile(r"^[a-z][a-z0-9_]*$")
-# Model names prefix C symbols (`planar4_M`) and name Rust modules: no
-# underscore (the symbol prefix is split at the first one), and nothing that
-# collides with a module of the estimator crate or a Rust keyword.
+# Model names prefix C symbols (`am_planar4_M`), name Rust modules and
+# cargo features (`model-planar4`): no underscore, and nothing that collides
+# with a module of the estimator crate or a Rust keyword.
 _MODEL_NAME = re.compile(r"^[a-z][a-z0-9]*$")
 RESERVED_MODEL_NAMES = frozenset({
-    "capi", "core", "crate", "error", "estimate", "estimator", "filter", "generated", "kalman", "model", "models",
-    "nalgebra", "observer", "pinv", "registry", "self", "spec", "std", "structure", "super", "terms", "timing",
-    "validate", "work",
+    "any", "capi", "core", "crate", "error", "estimate", "estimator", "filter", "generated", "kalman", "limits",
+    "manifold", "method", "model", "models", "nalgebra", "observer", "pinv", "registry", "self", "spec", "status",
+    "std", "structure", "super", "terms", "timing", "validate", "work",
 }) | frozenset(keyword.kwlist) | frozenset({
     "as", "async", "await", "box", "break", "const", "continue", "dyn", "enum", "extern", "fn", "impl", "let", "loop",
     "match", "mod", "move", "mut", "priv", "pub", "ref", "static", "struct", "trait", "type", "typeof", "unsafe", "use",

@@ -40,7 +40,9 @@ def compare(files: Files, out: Path, models: list[str]) -> tuple[list[Path], lis
                     extra.append(existing)
     if out.is_dir():
         for d in sorted(out.iterdir()):
-            if d.is_dir() and d.name not in models and not d.name.startswith("."):
+            if d.name.startswith("."):
+                continue
+            if (d.is_dir() and d.name not in models) or (d.is_file() and d not in files):
                 extra.append(d)
     return missing, stale, extra
 

@@ -71,11 +71,9 @@ class Output(unittest.TestCase):
         self.assertNotEqual(header.read_bytes(), edited)
         self.run_ok("check")
 
-    def test_registry_and_rust_data_are_emitted_and_readable(self):
+    def test_rust_data_is_emitted_and_readable(self):
         self.run_ok("generate")
-        registry = (self.out / "models.rs").read_text()
-        self.assertIn('pub mod planar2 {\n    include!("planar2/planar2.rs");', registry)
-        self.assertIn('pub const MODEL_NAMES: [&str; 1] = ["planar2"];', registry)
+        self.assertFalse((self.out / "models.rs").exists(), "the build script writes the registry")
         data = (self.out / "planar2" / "planar2.rs").read_text()
         self.assertIn("pub const NV: usize = 5;", data)
         for f in self.out.rglob("*"):

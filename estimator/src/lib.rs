@@ -108,4 +108,4 @@ pub use validate::QUATERNION_TOLERANCE;
 
 pub use nalgebra;
 
-include!(concat!(env!("AM_GENERATED_DIR"), "/models.rs"));
+include!(concat!(env!("OUT_DIR"), "/models.rs"));

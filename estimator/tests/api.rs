@@ -333,7 +333,7 @@ fn compiled_work_sizes_fit_the_manifest() {
                 let [arg, res, iw, w] = f.compiled_work_sizes();
                 assert!(arg <= f.sz_arg && res <= f.sz_res && iw <= f.sz_iw && w <= f.sz_w, "{}", f.symbol);
                 assert_eq!(arg, f.input_sizes.len(), "{}", f.symbol);
-                assert!(f.symbol.starts_with(stringify!($name)), "{} lacks the model prefix", f.symbol);
+                assert!(f.symbol.starts_with(concat!("am_", stringify!($name), "_")), "{} lacks the model prefix", f.symbol);
             }
         };
     }
@@ -374,10 +374,11 @@ const CASADI_API: &[&str] = &[
 
 #[test]
 fn only_the_models_functions_are_global_symbols() {
-    // All models link into one binary, and CasADi's runtime helpers
+    // All models link into one binary, beside other code a flight stack
+    // links (its own CasADi output among it), and CasADi's runtime helpers
     // (casadi_sq, casadi_fmax, ...) must not leak as global symbols: the
     // generator gives them internal linkage. Every defined global must be a
-    // generated function or its CasADi API, with the model prefix.
+    // generated function or its CasADi API, named am_<model>_...
     let archive = env!("AM_GENERATED_ARCHIVE");
     let out = std::process::Command::new("nm")
         .args(["-g", "--defined-only", archive])
@@ -395,7 +396,7 @@ fn only_the_models_functions_are_global_symbols() {
                 }
             }
             for info in ["casadi_version", "casadi_int_size", "casadi_real_size"] {
-                exported.insert(format!("{}_{info}", stringify!($name)));
+                exported.insert(format!("am_{}_{info}", stringify!($name)));
             }
         };
     }
@@ -404,6 +405,7 @@ fn only_the_models_functions_are_global_symbols() {
     for line in text.lines() {
         let Some(symbol) = line.split_whitespace().nth(2) else { continue };
         globals += 1;
+        assert!(symbol.starts_with("am_"), "global symbol {symbol} lacks the am_ prefix");
         assert!(exported.contains(symbol), "global symbol {symbol} is not a generated function");
     }
     assert!(globals > 4 * FunctionId::ALL.len(), "nm listed only {globals} symbols in {archive}");
