@@ -13,8 +13,8 @@
 
 use estimator::nalgebra::SVector;
 use estimator::{GeneratedModel, Model, Workspace};
+use modelcheck::fd::manifold;
 use property_tests::{configuration, max_abs, rates, runner, test_every_model, RATE_RANGE};
-use sim::fd::manifold;
 
 const STEP: f64 = 1e-6;
 /// Central-difference error of Mdot, relative to |Mdot|: measured up to
@@ -108,7 +108,7 @@ fn beta_uses_c_transpose_v<
             proptest::prop_assert!(max_abs((ct_v - from_mdot).as_slice()) <= DIFFERENCE_TOLERANCE * scale);
             if G::QUATERNION.is_none() {
                 let q_as_v = |x: &SVector<f64, NQ>| SVector::<f64, NV>::from_fn(|i, _| x[i]);
-                let dt_dq = sim::fd::gradient(&q_as_v(&q), GRADIENT_STEP, |x| {
+                let dt_dq = modelcheck::fd::gradient(&q_as_v(&q), GRADIENT_STEP, |x| {
                     let q = SVector::<f64, NQ>::from_fn(|i, _| x[i]);
                     estimator::compute_kinetic_energy(&model, &mut ws, &q, &v)
                 })

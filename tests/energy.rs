@@ -15,9 +15,9 @@
 
 use estimator::nalgebra::SVector;
 use estimator::{GeneratedModel, Model, Parameters, Workspace};
+use modelcheck::fd::manifold;
 use property_tests::{configuration, inputs, max_abs, rates, runner, test_every_model, RATE_RANGE};
-use sim::fd::manifold;
-use sim::integrate::{Integrator, Method, Settings};
+use sim::integrate::{Integrator, Scheme, Settings};
 use sim::plant::{Plant, PlantState};
 
 /// Simulated time of each conservation run [s].
@@ -32,7 +32,7 @@ const DRIFT_TOLERANCE: f64 = 1e-9;
 /// A spatial attitude's norm may leave 1 by this much between restarts.
 const NORM_TOLERANCE: f64 = 1e-10;
 /// High-order integration: Dormand-Prince 8(5,3) at 1e-12.
-const CONSERVATIVE: Settings = Settings { method: Method::Dop853, rtol: 1e-12, atol: 1e-12, h_max: f64::INFINITY };
+const CONSERVATIVE: Settings = Settings { scheme: Scheme::Dop853, rtol: 1e-12, atol: 1e-12, h_max: f64::INFINITY };
 
 fn energy<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     model: &Model<G, NQ, NV, NU, NF>,

@@ -25,8 +25,8 @@ use std::cell::Cell;
 
 use estimator::nalgebra::{DMatrix, DVector, SVector};
 use estimator::{GeneratedModel, InputKind, Model, Workspace};
+use modelcheck::fd::manifold;
 use property_tests::{configuration, inputs, max_abs, rates, runner, test_every_model, RATE_RANGE};
-use sim::fd::manifold;
 
 /// Largest sampled end-effector force component [N].
 const FORCE_RANGE: f64 = 2.0;
@@ -174,7 +174,7 @@ fn static_estimate_is_exact_at_a_static_equilibrium<
     let translations = if G::QUATERNION.is_some() { 3 } else { 2 };
     let free: Vec<usize> = (translations..NV).collect();
     let rotors: Vec<usize> = (0..NU).filter(|&i| G::INPUTS[i].kind == InputKind::Thrust).collect();
-    let level = sim::methods::zero_configuration::<G, NQ, NV, NU, NF>();
+    let level = sim::estimators::zero_configuration::<G, NQ, NV, NU, NF>();
     let strategy = (inputs::<G, NQ, NV, NU, NF>(), force::<NF>(0.5));
     runner(32)
         .run(&strategy, |(mut u, f)| {

@@ -10,8 +10,8 @@
 
 use estimator::nalgebra::DVector;
 use estimator::{GeneratedModel, Model, Workspace};
+use modelcheck::fd::manifold;
 use property_tests::{configuration, max_abs, runner, test_every_model};
-use sim::fd::manifold;
 
 /// 20 times the largest measured error (5e-10, `am verify`): the
 /// difference's error, not the Jacobian's.

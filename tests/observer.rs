@@ -61,7 +61,7 @@ fn flight<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, c
     rate: f64,
 ) -> (f64, f64) {
     let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
-    let level = sim::methods::zero_configuration::<G, NQ, NV, NU, NF>();
+    let level = sim::estimators::zero_configuration::<G, NQ, NV, NU, NF>();
     let mut ws = Workspace::new();
     // Thrust a little off hover and the tendons pulling: the base drifts,
     // tilts and the arm swings, so every term of beta is exercised.

@@ -1,5 +1,5 @@
 //! Every generated model against the independent Newton-Euler oracle
-//! (`sim::oracle`: forward kinematics and recursive Newton-Euler in plain
+//! (`modelcheck::oracle`: forward kinematics and recursive Newton-Euler in plain
 //! Rust, from the model's structure and parameters, sharing nothing with
 //! the code generator).
 //!
@@ -18,8 +18,8 @@
 
 use estimator::nalgebra::{DMatrix, DVector, SVector};
 use estimator::{GeneratedModel, Model, Workspace};
+use modelcheck::oracle;
 use property_tests::{configuration, inputs, max_abs, rates, runner, test_every_model, ACCELERATION_RANGE, RATE_RANGE};
-use sim::oracle;
 
 /// The bound on M v' + C v + G against RNEA (measured 4e-16).
 const DYNAMICS_TOLERANCE: f64 = 1e-10;

@@ -54,7 +54,7 @@ fn c_and_cpp_replays_reproduce_am_estimate_bit_for_bit() {
 
     for method in Method::ALL.into_iter().filter(|m| m.is_causal()) {
         let expected =
-            sim::replay::replay(Model::with_defaults(), method, &EstimatorSettings::default(), log.as_slice())
+            flightlog::replay::replay(Model::with_defaults(), method, &EstimatorSettings::default(), log.as_slice())
                 .unwrap()
                 .rows;
         for program in [&c, &cpp] {

@@ -57,6 +57,7 @@
 #![deny(missing_docs)]
 
 mod any;
+mod compute;
 mod error;
 mod estimate;
 mod filter;
@@ -73,19 +74,25 @@ mod pinv;
 pub mod spec;
 mod status;
 pub mod structure;
-mod terms;
 pub mod timing;
 mod validate;
 
 pub use any::{default_weights, AnyEstimator};
+pub use compute::{
+    compute_beta, compute_configuration_rate_matrix, compute_coriolis, compute_coriolis_matrix, compute_damping_matrix,
+    compute_dynamics, compute_ee_jacobian, compute_ee_position, compute_ee_state, compute_forward_dynamics,
+    compute_forward_dynamics_with_mass, compute_generalized_gravity, compute_gravity_potential, compute_input_matrix,
+    compute_kinetic_energy, compute_mass_matrix, compute_momentum, compute_spring_forces, compute_spring_potential,
+    DynamicsTerms, ForwardDynamics,
+};
 pub use error::Error;
 pub use estimate::{
     arm_only_estimate, dynamic_estimate, static_estimate, weighted_estimate, DynamicEstimator,
     FilteredDynamicEstimator, ForceEstimator, Rows, StaticEstimator,
 };
 pub use kalman::{
-    specific_force, KalmanEstimator, KalmanFilter, KalmanSettings, DIVERGENCE_NIS, DIVERGENCE_SAMPLES, JUMP_CALM_NIS,
-    JUMP_CALM_SAMPLES, JUMP_EVENT_SAMPLES,
+    sample_sigma, specific_force, KalmanEstimator, KalmanFilter, KalmanSettings, DIVERGENCE_NIS, DIVERGENCE_SAMPLES,
+    ICM42688P_DENSITY, JUMP_CALM_NIS, JUMP_CALM_SAMPLES, JUMP_EVENT_SAMPLES,
 };
 #[cfg(feature = "std")]
 pub use kalman::{SampleError, SmootherSample};
@@ -97,13 +104,6 @@ pub use model::{
 pub use observer::MomentumObserver;
 pub use pinv::Estimate;
 pub use status::Status;
-pub use terms::{
-    compute_beta, compute_configuration_rate_matrix, compute_coriolis, compute_coriolis_matrix, compute_damping_matrix,
-    compute_dynamics, compute_ee_jacobian, compute_ee_position, compute_ee_state, compute_forward_dynamics,
-    compute_forward_dynamics_with_mass, compute_generalized_gravity, compute_gravity_potential, compute_input_matrix,
-    compute_kinetic_energy, compute_mass_matrix, compute_momentum, compute_spring_forces, compute_spring_potential,
-    DynamicsTerms, ForwardDynamics,
-};
 pub use validate::QUATERNION_TOLERANCE;
 
 pub use nalgebra;

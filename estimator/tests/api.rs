@@ -333,7 +333,11 @@ fn compiled_work_sizes_fit_the_manifest() {
                 let [arg, res, iw, w] = f.compiled_work_sizes();
                 assert!(arg <= f.sz_arg && res <= f.sz_res && iw <= f.sz_iw && w <= f.sz_w, "{}", f.symbol);
                 assert_eq!(arg, f.input_sizes.len(), "{}", f.symbol);
-                assert!(f.symbol.starts_with(concat!("am_", stringify!($name), "_")), "{} lacks the model prefix", f.symbol);
+                assert!(
+                    f.symbol.starts_with(concat!("am_", stringify!($name), "_")),
+                    "{} lacks the model prefix",
+                    f.symbol
+                );
             }
         };
     }

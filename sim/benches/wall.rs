@@ -20,8 +20,8 @@ use std::time::Instant;
 use estimator::planar4::Planar4;
 use estimator::spatial4::Spatial4;
 use estimator::GeneratedModel;
+use sim::estimators::EstimatorSpec;
 use sim::integrate::Settings;
-use sim::methods::EstimatorSpec;
 use sim::scenario::{self, Scenario, Source};
 
 /// Timings of one integrator on one scenario [s].

@@ -1,28 +1,23 @@
-//! The `am` tool's library: model checks, term export, simulation and
-//! offline estimation for every generated aerial-manipulator model.
+//! The aerial-manipulator simulator: the plant (the model's equations with
+//! contact against walls), its controllers, the integrators, scenario
+//! files, one run with every estimator fed what a flight controller sees,
+//! its CSV log and its summary figures. Every model is served by the same
+//! generic code.
+//!
+//! Folders show the parts: `plant/` (the ODE and the contact law),
+//! `control/` (the planar and spatial cascades, allocation, LQR),
+//! `integrate/` (Rosenbrock-W and the Runge-Kutta reference), `scenario/`
+//! (the file, its check). `simulate` runs them together; `log` and
+//! `summary` report a run.
 
-pub mod allocation;
-pub mod atomic;
-pub mod contact;
-pub mod controller;
-pub mod fd;
+#![deny(missing_docs)]
+
+pub mod control;
+pub mod estimators;
 pub mod integrate;
 pub mod log;
-pub mod lqr;
-pub mod methods;
-pub mod oracle;
-pub mod output;
 pub mod params;
 pub mod plant;
-pub mod plot;
-pub mod primitives;
-pub mod replay;
-pub mod rosenbrock;
 pub mod scenario;
 pub mod simulate;
-pub mod spatial_controller;
-pub mod study;
-pub mod study_report;
 pub mod summary;
-pub mod terms;
-pub mod verify;

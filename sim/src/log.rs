@@ -22,13 +22,11 @@ use std::io::Write;
 
 use estimator::GeneratedModel;
 
+use flightlog::format::{axes, Numbers};
+
 use crate::simulate::Run;
 
-/// Spatial axis names from the force axes (`fx` -> `x`).
-pub fn axes<const NF: usize>(force_axes: &[&str; NF]) -> Vec<String> {
-    force_axes.iter().map(|a| a.trim_start_matches('f').to_string()).collect()
-}
-
+/// The log's column names for a run, in order (see the module documentation).
 pub fn header<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     run: &Run<NQ, NV, NU, NF>,
 ) -> Vec<String> {
@@ -76,7 +74,7 @@ pub fn write_csv<
     let mut w = std::io::BufWriter::with_capacity(1 << 16, out);
     writeln!(w, "{}", header::<G, NQ, NV, NU, NF>(run).join(","))?;
     let mut row: Vec<f64> = Vec::new();
-    let mut field = ryu::Buffer::new();
+    let mut field = Numbers::default();
     let mut line: Vec<u8> = Vec::with_capacity(4096);
     for (k, s) in run.samples.iter().enumerate() {
         row.clear();
@@ -109,24 +107,10 @@ pub fn write_csv<
             if i > 0 {
                 line.push(b',');
             }
-            line.extend_from_slice(format_f64(&mut field, *v).as_bytes());
+            line.extend_from_slice(field.format(*v).as_bytes());
         }
         line.push(b'\n');
         w.write_all(&line)?;
     }
     w.flush()
-}
-
-/// Shortest representation that reads back to the same value (ryu); NaN and
-/// infinities as `NaN`, `inf`, `-inf`, which every CSV reader parses.
-pub fn format_f64(buf: &mut ryu::Buffer, v: f64) -> &str {
-    if v.is_finite() {
-        buf.format_finite(v)
-    } else if v.is_nan() {
-        "NaN"
-    } else if v > 0.0 {
-        "inf"
-    } else {
-        "-inf"
-    }
 }

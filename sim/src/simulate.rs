@@ -11,22 +11,25 @@ use estimator::{Estimate, ForceEstimator, GeneratedModel, InputKind, Parameters}
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::controller::{Controller, ControllerError};
+use crate::control::{Controller, ControllerError};
+use crate::estimators::EstimatorSpec;
 use crate::integrate::{IntegrationError, Integrator, Settings, Stats};
-use crate::methods::EstimatorSpec;
 use crate::plant::{InputHold, Plant, PlantState};
 use crate::scenario::Scenario;
 
 /// Everything known at one control instant t_k.
 #[derive(Clone, Copy, Debug)]
 pub struct Sample<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
+    /// Time [s].
     pub t: f64,
     /// The simulated truth.
     pub q: SVector<f64, NQ>,
+    /// True speeds.
     pub v: SVector<f64, NV>,
     /// What the sensors report: truth plus the scenario's noise (the
     /// configuration's on the manifold: q (+) noise).
     pub q_measured: SVector<f64, NQ>,
+    /// Measured speeds.
     pub v_measured: SVector<f64, NV>,
     /// Input commanded at t_k and held until t_{k+1}.
     pub u_commanded: SVector<f64, NU>,
@@ -35,7 +38,9 @@ pub struct Sample<const NQ: usize, const NV: usize, const NU: usize, const NF: u
     pub u_actual: SVector<f64, NU>,
     /// True contact force on the end effector at t_k [N].
     pub force: SVector<f64, NF>,
+    /// End-effector position [m].
     pub ee_position: SVector<f64, NF>,
+    /// End-effector velocity [m/s].
     pub ee_velocity: SVector<f64, NF>,
     /// Deepest penetration over all walls [m] (negative: distance to the nearest); NaN without walls.
     pub penetration: f64,
@@ -47,12 +52,15 @@ pub struct Sample<const NQ: usize, const NV: usize, const NU: usize, const NF: u
 
 /// A finished run.
 pub struct Run<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
+    /// One sample per control instant.
     pub samples: Vec<Sample<NQ, NV, NU, NF>>,
+    /// The estimators run, in column order.
     pub estimators: Vec<EstimatorSpec<NV>>,
     /// estimates[m][k]: estimator m at sample k (None while it warms up).
     pub estimates: Vec<Vec<Option<Estimate<NF>>>>,
     /// Contact mode switches located by the integrator: (time, wall, now in contact).
     pub switches: Vec<(f64, usize, bool)>,
+    /// The integrator's work counts.
     pub stats: Stats,
     /// Wall-clock time of the run, logging excluded.
     pub elapsed: Duration,
@@ -66,10 +74,27 @@ impl<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> Run<NQ,
 }
 
 #[derive(Debug)]
+/// Why a run stopped.
 pub enum SimError {
+    /// The controller could not be built or refused a state.
     Controller(ControllerError),
-    Integration { t: f64, error: IntegrationError },
-    Estimator { method: &'static str, t: f64, error: estimator::Error },
+    /// The integration failed.
+    Integration {
+        /// The start of the interval that failed [s].
+        t: f64,
+        /// Why.
+        error: IntegrationError,
+    },
+    /// An estimator refused a sample.
+    Estimator {
+        /// The method.
+        method: &'static str,
+        /// The sample's time [s].
+        t: f64,
+        /// Why.
+        error: estimator::Error,
+    },
+    /// The model refused a state.
     Model(estimator::Error),
 }
 
@@ -257,7 +282,7 @@ pub fn simulate_with<
         estimators: specs.to_vec(),
         estimates,
         switches: plant.switches.clone(),
-        stats: integrator.stats,
+        stats: integrator.stats(),
         elapsed: started.elapsed(),
     })
 }

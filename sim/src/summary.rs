@@ -25,8 +25,11 @@ pub const SETTLING_HOLD: f64 = 0.2;
 /// A time window [start, end), or [start, end] when it closes the run.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct Phase {
+    /// Its name (`free flight`, `impact`, `steady contact`, `all`).
     pub name: &'static str,
+    /// Start [s].
     pub start: f64,
+    /// End [s].
     pub end: f64,
     #[serde(skip)]
     closed: bool,
@@ -39,7 +42,9 @@ impl Phase {
 }
 
 #[derive(Clone, Debug, Serialize, PartialEq)]
+/// One method's figures.
 pub struct MethodSummary {
+    /// The method's name.
     pub method: &'static str,
     /// Observer or filter bandwidth [Hz], for the methods that have one.
     pub bandwidth: Option<f64>,
@@ -64,17 +69,23 @@ pub struct MethodSummary {
 }
 
 #[derive(Clone, Debug, Serialize, PartialEq)]
+/// The figures of a run.
 pub struct Summary {
+    /// The scenario's name.
     pub scenario: String,
+    /// First contact onset [s], located by the integrator.
     pub first_contact: Option<f64>,
     /// Mean true force over steady contact [N], per component.
     pub steady_force: Vec<f64>,
+    /// The phases the RMSE is taken over.
     pub phases: Vec<Phase>,
+    /// Per method.
     pub methods: Vec<MethodSummary>,
     /// Simulated seconds per wall-clock second.
     pub real_time_factor: f64,
 }
 
+/// The figures of `run` (see the module documentation).
 pub fn summarize<const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     scenario: &str,
     run: &Run<NQ, NV, NU, NF>,

@@ -1,6 +1,6 @@
-//! Hostile input for every reader the `am` tool exposes: the flight-log
-//! reader of `am estimate`, the scenario reader of `am sim`, and the
-//! JSON-lines reader of `am terms`. Random bytes, truncations, huge and
+//! Hostile input for the flight-log reader of `am estimate` and the
+//! scenario reader of `am sim` (the JSON-lines reader of `am terms` is
+//! tested with the command). Random bytes, truncations, huge and
 //! non-finite numbers, CRLF line ends, a byte-order mark, a duplicated
 //! column. The readers must answer every input with a value or an error
 //! message and never panic (a panic fails the property); the harmless
@@ -45,14 +45,14 @@ fn spatial_log() -> &'static str {
     LOG.get_or_init(|| log_of::<Spatial4, 15, 14, 8, 3>("wall3d"))
 }
 
-type Replay<const NF: usize> = Result<sim::replay::Replayed<NF>, Vec<String>>;
+type Replay<const NF: usize> = Result<flightlog::replay::Replayed<NF>, Vec<String>>;
 
 fn replay_planar(bytes: &[u8], method: Method) -> Replay<2> {
-    sim::replay::replay(estimator::Model::<Planar4, 7, 7, 4, 2>::with_defaults(), method, &settings(), bytes)
+    flightlog::replay::replay(estimator::Model::<Planar4, 7, 7, 4, 2>::with_defaults(), method, &settings(), bytes)
 }
 
 fn replay_spatial(bytes: &[u8], method: Method) -> Replay<3> {
-    sim::replay::replay(estimator::Model::<Spatial4, 15, 14, 8, 3>::with_defaults(), method, &settings(), bytes)
+    flightlog::replay::replay(estimator::Model::<Spatial4, 15, 14, 8, 3>::with_defaults(), method, &settings(), bytes)
 }
 
 fn settings<const NV: usize>() -> EstimatorSettings<NV> {
@@ -216,33 +216,6 @@ proptest! {
                     prop_assert!(e.starts_with("fuzz.toml"), "{e}");
                 }
             }
-        }
-    }
-
-    #[test]
-    fn am_terms_answers_every_line_of_garbage(lines in prop::collection::vec("[ -~]{0,80}", 0..20)) {
-        let input = lines.join("\n");
-        let (mut out, mut err) = (Vec::new(), Vec::new());
-        let failed = sim::terms::run::<Spatial4, 15, 14, 8, 3>(input.as_bytes(), &mut out, &mut err).unwrap();
-        let answered = String::from_utf8(out).unwrap().lines().count();
-        let non_blank = input.lines().filter(|l| !l.trim().is_empty()).count();
-        prop_assert_eq!(answered, non_blank);
-        prop_assert!(failed <= non_blank);
-    }
-
-    #[test]
-    fn am_terms_rejects_huge_and_non_finite_states(value in prop::sample::select(vec!["1e309", "-1e309", "1e308", "NaN", "null", "\"1\""]), at in 0usize..15) {
-        let mut q = vec!["0".to_string(); 15];
-        q[3] = "1".into();
-        q[at] = value.to_string();
-        let line = format!("{{\"q\": [{}], \"v\": [{}]}}", q.join(","), vec!["0"; 14].join(","));
-        let (mut out, mut err) = (Vec::new(), Vec::new());
-        let failed = sim::terms::run::<Spatial4, 15, 14, 8, 3>(line.as_bytes(), &mut out, &mut err).unwrap();
-        let out = String::from_utf8(out).unwrap();
-        prop_assert_eq!(out.lines().count(), 1);
-        if value != "1e308" || at == 3 {
-            // Not a number, not finite, or a quaternion far from unit.
-            prop_assert_eq!(failed, 1, "{}", out);
         }
     }
 }

@@ -23,8 +23,8 @@
 use estimator::planar4::Planar4;
 use estimator::spatial4::Spatial4;
 use estimator::GeneratedModel;
-use sim::integrate::{Method, Settings};
-use sim::methods::EstimatorSpec;
+use sim::estimators::EstimatorSpec;
+use sim::integrate::{Scheme, Settings};
 use sim::scenario::{self, Source};
 use sim::simulate::{simulate_with, Run};
 
@@ -87,8 +87,8 @@ fn agree<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, co
 
 #[test]
 fn the_default_is_the_rosenbrock_w_method() {
-    assert_eq!(Settings::SIMULATION.method, Method::RosenbrockW);
-    assert_eq!(Settings::REFERENCE.method, Method::Dopri5);
+    assert_eq!(Settings::SIMULATION.scheme, Scheme::RosenbrockW);
+    assert_eq!(Settings::REFERENCE.scheme, Scheme::Dopri5);
 }
 
 #[test]

@@ -135,7 +135,8 @@ fn replaying_the_log_reproduces_the_simulators_estimates() {
     let mut buf = Vec::new();
     sim::log::write_csv::<Planar4, 7, 7, 4, 2>(&run, &mut buf).unwrap();
     for (m, method) in Method::ALL.iter().enumerate() {
-        let replayed = sim::replay::replay(load("wall").model, *method, &Default::default(), buf.as_slice()).unwrap();
+        let replayed =
+            flightlog::replay::replay(load("wall").model, *method, &Default::default(), buf.as_slice()).unwrap();
         assert_eq!(replayed.rows.len(), run.samples.len());
         assert!(replayed.warnings.is_empty(), "{:?}", replayed.warnings);
         for (k, row) in replayed.rows.iter().enumerate() {
@@ -288,12 +289,12 @@ fn the_pitch_gains_are_the_closed_form_lqr_of_the_hanging_manipulators_inertia()
     let (m_b, r_b, m, l) = (0.5, 0.1, 0.01, 0.1);
     let inertia = m_b * (2.0 * r_b) * (2.0 * r_b) / 12.0
         + (0..4).map(|i| m * l * l / 12.0 + m * (l * (i as f64 + 0.5)).powi(2)).sum::<f64>();
-    let sim::controller::ControllerSettings::Planar(settings) = &sc.controller else { panic!("wall is planar") };
+    let sim::control::ControllerSettings::Planar(settings) = &sc.controller else { panic!("wall is planar") };
     let ([q1, q2], r) = (settings.pitch_q, settings.pitch_r);
     let k1 = (q1 / r).sqrt();
     let expected = [k1, (q2 / r + 2.0 * inertia * k1).sqrt()];
     let controller =
-        sim::controller::PlanarCascade::new(sc.model, settings.clone(), sc.tensions, sc.control_rate).unwrap();
+        sim::control::PlanarCascade::new(sc.model, settings.clone(), sc.tensions, sc.control_rate).unwrap();
     let k = controller.pitch_gain();
     for i in 0..2 {
         assert!((k[i] - expected[i]).abs() < 1e-9 * expected[i], "gain {i}: {} vs closed form {}", k[i], expected[i]);

@@ -9,6 +9,18 @@ use super::state::Layout;
 use crate::structure::BaseKind;
 use crate::{GeneratedModel, Model, Parameters};
 
+/// The TDK ICM-42688-P's accelerometer noise density, 70 ug/sqrt(Hz)
+/// (datasheet DS-000347, the part on many current flight controllers), in
+/// (m/s^2)/sqrt(Hz): the default of every tool that needs one.
+pub const ICM42688P_DENSITY: f64 = 70e-6 * 9.80665;
+
+/// The standard deviation of one sample of white noise of `density`
+/// [(m/s^2)/sqrt(Hz)] sampled at `rate` [Hz]: the density over the Nyquist
+/// band, density sqrt(rate / 2) [m/s^2].
+pub fn sample_sigma(density: f64, rate: f64) -> f64 {
+    density * nalgebra::ComplexField::sqrt(0.5 * rate)
+}
+
 /// What a base accelerometer reads: the specific force at the base's
 /// centre of mass in the body frame, R^T (p'' + g e_up) [m/s^2] (dim NF),
 /// from the configuration and the speeds' rate v' (its first NF entries

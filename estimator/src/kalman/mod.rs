@@ -67,7 +67,7 @@ mod smoother;
 mod state;
 mod update;
 
-pub use accelerometer::specific_force;
+pub use accelerometer::{sample_sigma, specific_force, ICM42688P_DENSITY};
 pub use settings::KalmanSettings;
 #[cfg(feature = "std")]
 pub use smoother::{SampleError, SmootherSample};

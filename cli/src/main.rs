@@ -1,0 +1,180 @@
+//! `am`: the aerial-manipulator contact-force tool.
+//!
+//! Subcommand names, flags, column names and JSON keys are a contract with
+//! tools outside this repository; change them only with a migration note.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use am_cli::args::{method_arg, model_arg, KalmanArgs, ParamArgs};
+use am_cli::commands::estimate::{estimate_model, EstimateArgs};
+use am_cli::commands::simulate::sim_model;
+use am_cli::commands::study::study_model;
+use am_cli::commands::terms::terms_model;
+use am_cli::commands::verify::verify_model;
+use clap::{Parser, Subcommand};
+use estimator::{Method, Resolution};
+use sim::scenario;
+
+#[derive(Parser)]
+#[command(name = "am", version, about = "End-effector contact-force estimation for aerial manipulators")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Check every generated term against independent finite differences and a Newton-Euler oracle.
+    Verify {
+        /// Model to check (default: every generated model).
+        #[arg(long, value_parser = model_arg())]
+        model: Option<String>,
+        /// Random states per model.
+        #[arg(long, default_value_t = 50)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Evaluate every term of the equations of motion at states read as JSON lines on stdin.
+    Terms {
+        #[arg(long, value_parser = model_arg())]
+        model: String,
+    },
+    /// Replay a flight log (CSV) through an estimator.
+    Estimate {
+        #[arg(long, value_parser = model_arg())]
+        model: String,
+        #[arg(long, value_parser = method_arg())]
+        method: Method,
+        /// Bandwidth of the momentum observer and the filtered dynamic estimate [Hz].
+        #[arg(long, default_value_t = estimator::DEFAULT_BANDWIDTH)]
+        bandwidth: f64,
+        /// Row weights of the weighted estimate, one per speed, comma-separated
+        /// (default: each row in newtons, divided by the EE's lever about its speed).
+        #[arg(long, value_delimiter = ',')]
+        weights: Option<Vec<f64>>,
+        /// Generalised-force noise [N, N m] behind the `resolved` flag: a force
+        /// direction is resolved when this noise moves it by at most --force-noise.
+        #[arg(long, default_value_t = Resolution::DEFAULT.generalized_force_noise)]
+        generalized_force_noise: f64,
+        /// The largest force error [N] a resolved direction may carry.
+        #[arg(long, default_value_t = Resolution::DEFAULT.force_noise)]
+        force_noise: f64,
+        #[command(flatten)]
+        kalman: KalmanArgs,
+        #[command(flatten)]
+        params: ParamArgs,
+        /// Log with columns t, the coordinates, the speeds and the inputs (by name); `-` for stdin.
+        #[arg(long)]
+        input: PathBuf,
+        /// Output CSV: t, the force components, sigma_min, resolved.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Every estimator over sensor noise, rotor lag and model error, several seeds, in parallel.
+    Study {
+        /// The base scenario (built-in name or .toml file).
+        #[arg(long, default_value = "wall")]
+        scenario: String,
+        /// Directory for study.csv, study.md and the figures.
+        #[arg(long, default_value = "out/study")]
+        out: PathBuf,
+        /// Seeds per noise level (1 to 4).
+        #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..=4))]
+        seeds: u64,
+        #[command(flatten)]
+        params: ParamArgs,
+    },
+    /// Simulate a scenario (built-in name such as `wall`, or a .toml file).
+    Sim {
+        scenario: String,
+        /// Directory for the log, figures and summary.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        #[command(flatten)]
+        params: ParamArgs,
+    },
+}
+
+fn unknown(model: &str) -> String {
+    format!("unknown model {model:?} (generated models: {})", estimator::MODEL_NAMES.join(", "))
+}
+
+fn run(cli: Cli) -> Result<bool, String> {
+    match cli.command {
+        Command::Verify { model, samples, seed } => {
+            let models: Vec<String> = match model {
+                Some(m) => vec![m],
+                None => estimator::MODEL_NAMES.iter().map(|s| s.to_string()).collect(),
+            };
+            let mut ok = true;
+            for m in &models {
+                ok &= estimator::with_model!(m.as_str(), verify_model(samples, seed)).ok_or_else(|| unknown(m))??;
+            }
+            Ok(ok)
+        }
+        Command::Terms { model } => {
+            estimator::with_model!(model.as_str(), terms_model()).ok_or_else(|| unknown(&model))?
+        }
+        Command::Estimate {
+            model,
+            method,
+            bandwidth,
+            weights,
+            generalized_force_noise,
+            force_noise,
+            kalman,
+            params,
+            input,
+            out,
+        } => {
+            let resolution = Resolution { generalized_force_noise, force_noise };
+            for (flag, value) in
+                [("--generalized-force-noise", generalized_force_noise), ("--force-noise", force_noise)]
+            {
+                if !(value.is_finite() && value > 0.0) {
+                    return Err(format!("{flag}: must be finite and positive, got {value}"));
+                }
+            }
+            let args = EstimateArgs {
+                method,
+                bandwidth,
+                kalman: &kalman,
+                weights: &weights,
+                resolution,
+                overrides: params.overrides()?,
+                input: &input,
+                out: &out,
+            };
+            estimator::with_model!(model.as_str(), estimate_model(&args)).ok_or_else(|| unknown(&model))?
+        }
+        Command::Study { scenario, out, seeds, params } => {
+            let overrides = params.overrides()?;
+            let source = scenario::Source::load(&scenario)?;
+            let file = source.parse()?;
+            let model = file.model.clone();
+            estimator::with_model!(model.as_str(), study_model(&source, file, &overrides, seeds as usize, &out))
+                .ok_or_else(|| format!("{}: model: {}", source.origin, unknown(&model)))?
+        }
+        Command::Sim { scenario, out, params } => {
+            let overrides = params.overrides()?;
+            let source = scenario::Source::load(&scenario)?;
+            let file = source.parse()?;
+            let model = file.model.clone();
+            estimator::with_model!(model.as_str(), sim_model(&source, file, &overrides, &out))
+                .ok_or_else(|| format!("{}: model: {}", source.origin, unknown(&model)))?
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::FAILURE,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,9 @@
+//! The `am` command's tests, one module per file (see each file's own
+//! doc), in one binary so that the generic study code is compiled once.
+
+mod cli_model;
+mod cli_sim;
+mod every_model;
+mod kalman;
+mod study;
+mod terms_input;
