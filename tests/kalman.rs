@@ -12,7 +12,9 @@
 //! from the one applied, far beyond the bounds below.
 
 use estimator::nalgebra::{DMatrix, DVector, SVector};
-use estimator::{Error, ForceEstimator, GeneratedModel, InputKind, KalmanFilter, KalmanSettings, Model, Workspace};
+use estimator::{
+    Error, ForceEstimator, GeneratedModel, InputKind, KalmanFilter, KalmanSettings, KalmanSmoother, Model, Workspace,
+};
 use sim::integrate::{Integrator, Settings};
 use sim::plant::{InputHold, Plant, PlantState};
 

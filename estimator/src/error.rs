@@ -202,7 +202,7 @@ impl fmt::Display for Error {
             }
             Error::OfflineMethod { method } => write!(
                 f,
-                "the {method} needs the whole log at once and cannot estimate sample by sample (use KalmanFilter::smooth)"
+                "the {method} needs the whole log at once and cannot estimate sample by sample (use KalmanSmoother::smooth)"
             ),
             Error::NonFiniteResult { function, index } => {
                 write!(f, "generated function {function} produced a non-finite value at output element {index}")

@@ -95,7 +95,7 @@ pub use kalman::{
     ICM42688P_DENSITY, JUMP_CALM_NIS, JUMP_CALM_SAMPLES, JUMP_EVENT_SAMPLES,
 };
 #[cfg(feature = "std")]
-pub use kalman::{SampleError, SmootherSample};
+pub use kalman::{KalmanSmoother, SampleError, SmootherSample};
 pub use method::{EstimatorSettings, KalmanOptions, Method, DEFAULT_BANDWIDTH};
 pub use model::{
     Constraint, GeneratedModel, InputKind, InputSpec, Model, ParameterSpec, Parameters, Resolution, Workspace,

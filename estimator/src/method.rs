@@ -25,7 +25,7 @@ pub enum Method {
     /// The model-based Kalman filter of the whole state and the force (`crate::kalman`).
     Kalman,
     /// The offline Rauch-Tung-Striebel smoother over the Kalman filter: the
-    /// whole log at once, no lag (std only; `KalmanFilter::smooth`).
+    /// whole log at once, no lag (std only; `KalmanSmoother::smooth`).
     Smoother,
 }
 

@@ -169,7 +169,12 @@ pub trait GeneratedModel<const NQ: usize, const NV: usize, const NU: usize, cons
     #[doc(hidden)]
     type FilterWork: WorkArrays;
     /// The model's Kalman filter, its error-state dimension fixed by the
-    /// generated code (`KalmanEstimator<Self, NQ, NV, NU, NF, {2 NV + 2 NF + 1}>`).
+    /// generated code (`KalmanEstimator<Self, NQ, NV, NU, NF, {2 NV + 2 NF + 1}>`),
+    /// with its offline smoother under `std`.
+    #[cfg(feature = "std")]
+    type Kalman: crate::KalmanFilter<Self, NQ, NV, NU, NF> + crate::KalmanSmoother<Self, NQ, NV, NU, NF>;
+    /// The model's Kalman filter (see the `std` declaration).
+    #[cfg(not(feature = "std"))]
     type Kalman: crate::KalmanFilter<Self, NQ, NV, NU, NF>;
     #[doc(hidden)]
     const FUNCTIONS: &'static [CasadiFunction; FUNCTION_COUNT];

@@ -298,7 +298,7 @@ fn smooth_log<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
     settings: &EstimatorSettings<NV>,
     log: &[estimator::SmootherSample<NQ, NV, NU, NF>],
 ) -> Result<Vec<Row<NF>>, estimator::SampleError> {
-    use estimator::KalmanFilter;
+    use estimator::KalmanSmoother;
     let model =
         model.with_resolution(settings.resolution).map_err(|error| estimator::SampleError { sample: 0, error })?;
     let estimates = G::Kalman::smooth(model, settings.kalman.settings::<G, NQ, NU, NF>(), log)?;

@@ -297,7 +297,7 @@ pub fn smooth<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
     spec: &EstimatorSpec<NV>,
     samples: &[Sample<NQ, NV, NU, NF>],
 ) -> Result<Vec<Option<Estimate<NF>>>, estimator::SampleError> {
-    use estimator::KalmanFilter;
+    use estimator::KalmanSmoother;
     let model =
         model.with_resolution(spec.settings.resolution).map_err(|error| estimator::SampleError { sample: 0, error })?;
     let log: Vec<estimator::SmootherSample<NQ, NV, NU, NF>> = samples

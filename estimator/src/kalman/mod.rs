@@ -70,7 +70,7 @@ mod update;
 pub use accelerometer::{sample_sigma, specific_force, ICM42688P_DENSITY};
 pub use settings::KalmanSettings;
 #[cfg(feature = "std")]
-pub use smoother::{SampleError, SmootherSample};
+pub use smoother::{KalmanSmoother, SampleError, SmootherSample};
 use state::{Layout, Nominal, State};
 
 /// A sample's mean normalised innovation squared above which it counts
@@ -517,17 +517,6 @@ pub trait KalmanFilter<
 
     /// Replaces the model, keeping the state.
     fn set_model(&mut self, model: Model<G, NQ, NV, NU, NF>);
-
-    /// The offline Rauch-Tung-Striebel smoother over a whole log: the
-    /// filter forward, then the smoothed state backward; one estimate per
-    /// sample (`None` for the first). It allocates one NX x NX matrix per
-    /// sample: it is meant for post-flight analysis, not the flight path.
-    #[cfg(feature = "std")]
-    fn smooth(
-        model: Model<G, NQ, NV, NU, NF>,
-        settings: KalmanSettings<NV>,
-        samples: &[SmootherSample<NQ, NV, NU, NF>],
-    ) -> Result<std::vec::Vec<Option<Estimate<NF>>>, SampleError>;
 }
 
 impl<
@@ -549,14 +538,5 @@ impl<
 
     fn set_model(&mut self, model: Model<G, NQ, NV, NU, NF>) {
         self.model = model;
-    }
-
-    #[cfg(feature = "std")]
-    fn smooth(
-        model: Model<G, NQ, NV, NU, NF>,
-        settings: KalmanSettings<NV>,
-        samples: &[SmootherSample<NQ, NV, NU, NF>],
-    ) -> Result<std::vec::Vec<Option<Estimate<NF>>>, SampleError> {
-        smoother::smooth::<G, NQ, NV, NU, NF, NX>(model, settings, samples)
     }
 }

@@ -18,7 +18,7 @@ use nalgebra::{SMatrix, SVector};
 
 use super::linalg::solve_transposed;
 use super::state::Nominal;
-use super::{KalmanEstimator, KalmanSettings, Prediction, Recorder};
+use super::{KalmanEstimator, KalmanFilter, KalmanSettings, Prediction, Recorder};
 use crate::{Error, Estimate, GeneratedModel, Model};
 
 /// One sample of a log for the smoother: time [s], measured q and v, the
@@ -93,8 +93,47 @@ impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Recorde
     }
 }
 
-/// See the module documentation; reached through `KalmanFilter::smooth`.
-pub(crate) fn smooth<
+/// The offline smoother of a model's Kalman filter (std only): what
+/// generic code reaches through `G::Kalman`.
+pub trait KalmanSmoother<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>: KalmanFilter<G, NQ, NV, NU, NF>
+{
+    /// The offline Rauch-Tung-Striebel smoother over a whole log: the
+    /// filter forward, then the smoothed state backward; one estimate per
+    /// sample (`None` for the first). It allocates one NX x NX matrix per
+    /// sample: it is meant for post-flight analysis, not the flight path.
+    fn smooth(
+        model: Model<G, NQ, NV, NU, NF>,
+        settings: KalmanSettings<NV>,
+        samples: &[SmootherSample<NQ, NV, NU, NF>],
+    ) -> Result<Vec<Option<Estimate<NF>>>, SampleError>;
+}
+
+impl<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+        const NX: usize,
+    > KalmanSmoother<G, NQ, NV, NU, NF> for KalmanEstimator<G, NQ, NV, NU, NF, NX>
+{
+    fn smooth(
+        model: Model<G, NQ, NV, NU, NF>,
+        settings: KalmanSettings<NV>,
+        samples: &[SmootherSample<NQ, NV, NU, NF>],
+    ) -> Result<Vec<Option<Estimate<NF>>>, SampleError> {
+        smooth::<G, NQ, NV, NU, NF, NX>(model, settings, samples)
+    }
+}
+
+/// See the module documentation.
+fn smooth<
     G: GeneratedModel<NQ, NV, NU, NF>,
     const NQ: usize,
     const NV: usize,
