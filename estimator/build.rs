@@ -124,18 +124,12 @@ fn main() {
 
     let out_dir = PathBuf::from(env::var_os("OUT_DIR").unwrap_or_default());
     if !enabled.is_empty() {
-        let mut build = cc::Build::new();
-        // No debug information for the generated C: it is straight-line code
-        // nobody steps through (symbols stay for profilers), and -g doubled
-        // gcc's time on spatial4.
-        build.opt_level(C_OPT_LEVEL).debug(false).warnings(false);
-        for flag in C_FLAGS.iter().chain(C_WARNINGS) {
-            build.flag_if_supported(flag);
+        let objects = object_cache::objects(&enabled, &out_dir);
+        let mut archive = cc::Build::new();
+        for object in &objects {
+            archive.object(object);
         }
-        for m in &enabled {
-            build.file(m.dir.join(format!("{}.c", m.name))).include(&m.dir);
-        }
-        build.compile("am_generated");
+        archive.compile("am_generated");
     }
     let registry = out_dir.join("models.rs");
     if let Err(e) = fs::write(&registry, registry_source(&enabled)) {
@@ -143,6 +137,106 @@ fn main() {
     }
     println!("cargo:rustc-env=AM_GENERATED_ARCHIVE={}", out_dir.join("libam_generated.a").display());
     println!("cargo:rustc-env=AM_GENERATED_DIR={}", generated.display());
+}
+
+/// One model's C, compiled with the project's flags.
+fn c_build(model: &ModelEntry) -> cc::Build {
+    let mut build = cc::Build::new();
+    // No debug information for the generated C: it is straight-line code
+    // nobody steps through (symbols stay for profilers), and -g doubled
+    // gcc's time on spatial4.
+    build.opt_level(C_OPT_LEVEL).debug(false).warnings(false).cargo_warnings(false);
+    for flag in C_FLAGS.iter().chain(C_WARNINGS) {
+        build.flag_if_supported(flag);
+    }
+    build.file(model.dir.join(format!("{}.c", model.name))).include(&model.dir);
+    build
+}
+
+/// The objects of the generated C, each compiled once per target
+/// directory: every profile and feature set (clippy's check build, the
+/// no_std build, the release tests, the Python package) compiles the same
+/// files with the same compiler and arguments, so an object is kept in
+/// `<target>/am-generated-objects/`, keyed by a hash of the C source, its
+/// header, the compiler's path, version and arguments and the target, and
+/// reused. spatial4's C alone takes gcc 16-27 s.
+mod object_cache {
+    use std::path::{Path, PathBuf};
+    use std::process::Command;
+    use std::{env, fs, thread};
+
+    use super::{c_build, fail, ModelEntry};
+
+    /// FNV-1a, 64 bits: a cache key, not a defence against forgery.
+    fn hash(parts: &[&[u8]]) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for part in parts {
+            for &b in part.iter().chain([0xff].iter()) {
+                h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+        h
+    }
+
+    /// `<target>/am-generated-objects`: the parent of the profile directory
+    /// that holds `build/` (OUT_DIR is `<target>/<profile>/build/<crate>/out`).
+    fn directory(out_dir: &Path) -> Option<PathBuf> {
+        let build = out_dir.ancestors().find(|a| a.file_name().is_some_and(|n| n == "build"))?;
+        Some(build.parent()?.parent()?.join("am-generated-objects"))
+    }
+
+    fn key(model: &ModelEntry, build: &cc::Build) -> u64 {
+        let read = |ext: &str| fs::read(model.dir.join(format!("{}.{ext}", model.name))).unwrap_or_default();
+        let compiler = build.get_compiler();
+        let version = Command::new(compiler.path()).arg("--version").output().map(|o| o.stdout).unwrap_or_default();
+        let args: Vec<u8> =
+            compiler.args().iter().flat_map(|a| a.as_encoded_bytes().iter().copied().chain([0])).collect();
+        let target = env::var("TARGET").unwrap_or_default();
+        hash(&[
+            &read("c"),
+            &read("h"),
+            compiler.path().as_os_str().as_encoded_bytes(),
+            &version,
+            &args,
+            target.as_bytes(),
+        ])
+    }
+
+    /// One object per model, from the cache or compiled now (in parallel).
+    pub(super) fn objects(models: &[ModelEntry], out_dir: &Path) -> Vec<PathBuf> {
+        let cache = directory(out_dir);
+        thread::scope(|scope| {
+            let jobs: Vec<_> = models
+                .iter()
+                .map(|model| {
+                    let cache = cache.clone();
+                    scope.spawn(move || {
+                        let mut build = c_build(model);
+                        build.out_dir(out_dir.join(&model.name));
+                        let Some(cache) = cache else { return build.compile_intermediates().remove(0) };
+                        let cached = cache.join(format!("{}-{:016x}.o", model.name, key(model, &build)));
+                        if cached.is_file() {
+                            return cached;
+                        }
+                        let compiled = build.compile_intermediates().remove(0);
+                        // Whole or not at all: a temporary beside it, then a rename.
+                        let tmp = cache.join(format!(".{}.{}.tmp", model.name, std::process::id()));
+                        let stored = fs::create_dir_all(&cache)
+                            .and_then(|_| fs::copy(&compiled, &tmp))
+                            .and_then(|_| fs::rename(&tmp, &cached));
+                        if stored.is_err() {
+                            let _ = fs::remove_file(&tmp);
+                            return compiled;
+                        }
+                        cached
+                    })
+                })
+                .collect();
+            jobs.into_iter()
+                .map(|j| j.join().unwrap_or_else(|_| fail("compiling the generated C failed".into())))
+                .collect()
+        })
+    }
 }
 
 /// The registry of the enabled models, included by `src/lib.rs`.
