@@ -214,7 +214,7 @@ mod object_cache {
                         let mut build = c_build(model);
                         build.out_dir(out_dir.join(&model.name));
                         let Some(cache) = cache else { return build.compile_intermediates().remove(0) };
-                        let cached = cache.join(format!("{}-{:016x}.o", model.name, key(model, &build)));
+                        let cached = cache.join(format!("{:016x}-{}.o", key(model, &build), model.name));
                         if cached.is_file() {
                             return cached;
                         }
