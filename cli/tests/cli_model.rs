@@ -54,7 +54,7 @@ fn terms_answers_every_line_and_names_the_bad_ones() {
     for key in ["M", "C", "coriolis", "G", "K", "D", "A", "J_EE", "x_EE", "T", "V_gravity", "V_spring"] {
         assert!(lines[0].get(key).is_some(), "missing {key}");
     }
-    // MODEL.md: the arm hangs 4 x 0.1 m below the base at q = 0
+    // docs/conventions.md: the arm hangs 4 x 0.1 m below the base at q = 0
     let x = &lines[0]["x_EE"];
     assert!((x[0].as_f64().unwrap()).abs() < 1e-15 && (x[1].as_f64().unwrap() + 0.4).abs() < 1e-15);
     // matrices are row-major nested lists: J_EE is 2 rows of 7

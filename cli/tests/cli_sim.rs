@@ -229,7 +229,7 @@ fn estimate_runs_every_method_on_a_log() {
 
 #[test]
 fn sim_wall3d_writes_spatial_columns_and_estimate_replays_them() {
-    // Fails on: a spatial log column named other than MODEL.md says (a
+    // Fails on: a spatial log column named other than docs/conventions.md says (a
     // contract with tools outside the project), or `am estimate` reading
     // a spatial log differently from the simulator's own estimators (the
     // quaternion or body-rate columns mixed up).

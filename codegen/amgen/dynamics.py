@@ -2,7 +2,7 @@
 
     M(q) v' + C(q, v) v + D v + G(q) + K(q) = J_EE(q)^T f + A(q) u,   q' = N(q) v
 
-in generalised speeds v (MODEL.md: planar models have v = q', spatial
+in generalised speeds v (docs/conventions.md: planar models have v = q', spatial
 models the base's world-frame velocity, its body-frame angular velocity and
 the joint rates). Nothing here is typed by hand: every term is a derivative
 of the body kinematics.

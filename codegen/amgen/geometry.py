@@ -17,7 +17,7 @@ Frames: the base frame has its origin at the base centre of mass. A planar
 base lives in the vertical x-y plane (y up, angles about z); a spatial base
 has z along the thrust. Every link frame has its origin at the link's joint;
 the link points along the frame's "down" axis (-y planar, -z spatial), so an
-arm of zero joint angles hangs along the base's down axis (MODEL.md).
+arm of zero joint angles hangs along the base's down axis (docs/conventions.md).
 
 Every problem is reported as a GeometryError that names the file, the key
 (in dotted form, e.g. ``links[2].mass``) and what is wrong with it.

@@ -9,7 +9,7 @@ dynamics.py, whatever the base kind.
 
 Both base kinds are built in three dimensions; a planar model lives in the
 x-y plane (y up, every rotation about z) and its outputs are the in-plane
-components. Coordinates and speeds (MODEL.md):
+components. Coordinates and speeds (docs/conventions.md):
 
 * planar: q = [x, y, theta, joint angles], v = q' (N = I);
 * spatial: q = [x, y, z, qw, qx, qy, qz, joint angles] with the unit
@@ -157,7 +157,7 @@ def tendon_coefficients(geometry: Geometry, tendon) -> list[tuple[int, int, floa
     moment). Turning the child link by a small angle about the joint axis e
     moves the tendon's exit point by angle (e x rho); the tendon lengthens
     by that displacement's component along the backbone's down direction:
-    dL = angle (e x rho) . down. This reproduces MODEL.md's
+    dL = angle (e x rho) . down. This reproduces the reference model's
     L = L0 + r_t sum (b_i cos alpha - a_i sin alpha) for universal joints
     and r_t (tau1 - tau2) on every joint of planar4.
     """

@@ -25,7 +25,7 @@ fn spatial_rest() -> Q15 {
 
 #[test]
 fn end_effector_hangs_below_the_base_at_rest() {
-    // MODEL.md: the arm hangs straight down at q = 0, EE at base + (0, -4 l).
+    // docs/conventions.md: the arm hangs straight down at q = 0, EE at base + (0, -4 l).
     let model = Model::with_defaults();
     let mut ws = Workspace::new();
     let mut q = Q::zeros();
@@ -47,7 +47,7 @@ fn end_effector_hangs_below_the_base_at_rest() {
 
 #[test]
 fn spatial_arm_hangs_along_minus_z_and_bends_as_model_md_says() {
-    // MODEL.md: R_i = R_{i-1} Rx(a_i) Ry(b_i), link i along -R_i e_z.
+    // docs/conventions.md: R_i = R_{i-1} Rx(a_i) Ry(b_i), link i along -R_i e_z.
     let model = spatial4::Model::with_defaults();
     let mut ws = spatial4::Workspace::new();
     let mut q = spatial_rest();
@@ -73,7 +73,7 @@ fn spatial_arm_hangs_along_minus_z_and_bends_as_model_md_says() {
 
 #[test]
 fn input_matrix_matches_model_md() {
-    // MODEL.md: [-sin th (u1+u2), cos th (u1+u2), r_b (u1-u2), 0...] and
+    // docs/conventions.md: [-sin th (u1+u2), cos th (u1+u2), r_b (u1-u2), 0...] and
     // r_t (tau1 - tau2) on every joint.
     let model = Model::with_defaults();
     let mut ws = Workspace::new();

@@ -12,7 +12,7 @@
 //! world frame and its moment in the base frame). `am verify` and the
 //! property tests hold the generated terms to it.
 //!
-//! Conventions (MODEL.md, docs/geometry.md): a planar model lives in the
+//! Conventions (docs/conventions.md, docs/geometry.md): a planar model lives in the
 //! x-y plane with y up and every rotation about z; a spatial base's speeds
 //! are its centre of mass's world velocity and its body-frame angular
 //! velocity; link i's frame is at its joint, the link along the frame's
@@ -343,7 +343,7 @@ pub fn evaluate<
     // at rho = r (cos a e1 + sin a e2) in the link frame; turning the child by
     // a small angle about the joint axis e lengthens it by angle (e x rho) . down,
     // so its tension delivers -tension (e x rho) . down on that axis (constant
-    // moment arms, MODEL.md).
+    // moment arms, docs/conventions.md).
     let (_, down) = up_and_down(s);
     let (e1, e2) = match s.base {
         BaseKind::Planar => (Vector3::x(), Vector3::z()),

@@ -2,7 +2,7 @@
 //! so the same code serves every model; they follow the convention
 //! `am estimate` reads (a row's inputs act from that row's t on).
 //!
-//! Columns (MODEL.md): `t`; the true state, coordinates then speeds
+//! Columns (docs/conventions.md): `t`; the true state, coordinates then speeds
 //! (planar4: `x, y, theta, q1..q4, xd, yd, thetad, q1d..q4d`; spatial4:
 //! `x, y, z, qw, qx, qy, qz, a1, b1, .., vx, vy, vz, wx, wy, wz, a1d, b1d, ..`);
 //! the state the estimators saw (`<name>_measured`); with an accelerometer,

@@ -281,7 +281,7 @@ fn the_pitch_gains_are_the_closed_form_lqr_of_the_hanging_manipulators_inertia()
     // For theta'' = tau / I with weights Q = diag(q1, q2), R = r the Riccati
     // equation solves in closed form: K = [sqrt(q1 / r), sqrt(q2 / r + 2 I sqrt(q1 / r))].
     // I is the pitch inertia about the base COM with the arm hanging,
-    // computed here by hand from MODEL.md: the base rod m_b (2 r_b)^2 / 12
+    // computed here by hand from docs/conventions.md: the base rod m_b (2 r_b)^2 / 12
     // plus each link's m l^2 / 12 + m d^2 at its COM distance d. A
     // controller that used the wrong inertia (the base's alone, or M at
     // another configuration), or an LQR solver that drifted, fails this.

@@ -1,4 +1,4 @@
-//! The paper's findings on the spatial wall study (`wall3d`, MODEL.md),
+//! The paper's findings on the spatial wall study (`wall3d`, docs/conventions.md),
 //! the friction it adds, the 3-D controller in free flight and the spatial
 //! scenario file's errors.
 //!
@@ -196,7 +196,7 @@ fn the_controller_holds_attitude_and_altitude_in_hover_and_after_a_step() {
     assert!(tilt < 0.2 && yaw < 0.01 && z < 3e-3 && xy < 0.01, "hover: {tilt} deg, {yaw} deg, {z} m, {xy} m");
     // 4 s after a step of (0.5, -0.3, 0.2) m (measured: tilt 0.23 deg, yaw
     // 0.0023 deg, altitude 0.047 mm, position 1.4 cm: the lateral loop is
-    // a PD, MODEL.md's, without integral action).
+    // a PD, the conventions', without integral action).
     let [tilt, yaw, z, xy] = worst(6.0, 8.0, [0.5, -0.3, 1.2]);
     assert!(tilt < 0.5 && yaw < 0.05 && z < 1e-3 && xy < 0.03, "after the step: {tilt} deg, {yaw} deg, {z} m, {xy} m");
 }

@@ -1,4 +1,4 @@
-//! The paper's cascade controller for a planar base (MODEL.md, scenario
+//! The paper's cascade controller for a planar base (docs/conventions.md, scenario
 //! "wall"): a lateral PD gives the desired pitch (clamped to +-60 deg), an
 //! LQR regulates pitch with the arm's gravity torque on the base fed
 //! forward, an LQR with integral action and anti-windup regulates altitude,

@@ -1,4 +1,4 @@
-//! The paper's cascade lifted to three dimensions (MODEL.md, scenario
+//! The paper's cascade lifted to three dimensions (docs/conventions.md, scenario
 //! "wall3d"), for any spatial model:
 //!
 //! * position: a PD on x and y gives the desired horizontal acceleration;

@@ -1,4 +1,4 @@
-//! MODEL.md's contact: a unilateral spring-damper at the end effector
+//! The contact of docs/conventions.md: a unilateral spring-damper at the end effector
 //! against planes, with optional regularised Coulomb friction. Simulation
 //! only; the estimators never see it.
 
@@ -20,7 +20,7 @@ pub struct Wall<const NF: usize> {
     pub friction: f64,
 }
 
-/// Regularisation speed of the friction law [m/s] (MODEL.md's epsilon):
+/// Regularisation speed of the friction law [m/s] (epsilon in docs/conventions.md):
 /// below it the friction force grows linearly with the sliding speed.
 pub const FRICTION_SPEED: f64 = 0.01;
 

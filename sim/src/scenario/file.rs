@@ -116,7 +116,7 @@ pub struct WallFile {
     pub stiffness: f64,
     /// Contact damping [N s/m].
     pub damping: f64,
-    /// Coulomb friction coefficient (MODEL.md's regularised law); 0 by default.
+    /// Coulomb friction coefficient (the regularised law of docs/conventions.md); 0 by default.
     #[serde(default)]
     pub friction: f64,
 }
