@@ -2,6 +2,8 @@
 //! for any generated model, and the macro that instantiates a generic test
 //! once per model in `generated/`.
 
+#![deny(missing_docs)]
+
 use estimator::nalgebra::SVector;
 use estimator::GeneratedModel;
 use proptest::prelude::*;
@@ -67,6 +69,7 @@ pub fn configuration<
     })
 }
 
+/// N values uniformly in [-range, range] (speeds or their rates).
 pub fn rates<const N: usize>(range: f64) -> impl Strategy<Value = SVector<f64, N>> {
     vector([(-range, range); N])
 }
