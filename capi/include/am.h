@@ -63,7 +63,9 @@ typedef enum am_status {
     AM_INTERNAL = 7, /* internal error (a bug): please report it; reset the estimator before using it again */
     AM_QUATERNION_NOT_UNIT = 8, /* the attitude quaternion's norm is off 1 by more than AM_QUATERNION_TOLERANCE */
     AM_IRREGULAR_INTERVAL = 9, /* the sample interval is under 1/AM_SHORT_INTERVAL_FACTOR of the recent median; the sample was skipped */
-    AM_FILTER_DIVERGED = 10 /* the Kalman filter diverged (innovations far outside their covariance): reset it */
+    AM_FILTER_DIVERGED = 10, /* the Kalman filter diverged (innovations far outside their covariance): reset it */
+    AM_IMPLAUSIBLE = 11, /* a value lies outside its physical plausibility bound (a unit mistake or a corrupted sample); the sample was refused */
+    AM_TIME_JUMP = 12 /* the sample's time jumps further than a sample interval may; the sample was refused (if the next one follows it, the estimator restarts there) */
 } am_status;
 
 /* A static, NUL-terminated message for `status` ("unknown status" for other values). */

@@ -24,6 +24,32 @@ pub enum Error {
         /// The quaternion's norm.
         norm: f64,
     },
+    /// A finite value outside the physical plausibility bounds
+    /// ([`crate::Plausibility`]): a unit mistake or a corrupted sample.
+    Implausible {
+        /// The argument (`"q"`, `"v"`, `"u"`, `"acc"`).
+        field: &'static str,
+        /// The element.
+        index: usize,
+        /// Its value.
+        value: f64,
+        /// The bound it exceeds.
+        bound: f64,
+        /// Which bound (`"max_position"`, `"thrust range"`, ...).
+        limit: &'static str,
+    },
+    /// A sample's time is further from the previous one than
+    /// [`crate::Plausibility::max_interval`]: refused, so that one absurd
+    /// time stamp cannot wedge the estimator; when the next sample follows
+    /// it, the clock really jumped and the estimator restarts there.
+    TimeJump {
+        /// The previous sample's time [s].
+        previous: f64,
+        /// This sample's time [s].
+        current: f64,
+        /// The longest interval taken [s].
+        limit: f64,
+    },
     /// A tendon tension is negative: a tendon can only pull.
     NegativeTension {
         /// The input's name.
@@ -147,6 +173,22 @@ pub enum Error {
     },
 }
 
+/// An f64 as a message shows it: the shortest digits that read back, in
+/// fixed notation for everyday magnitudes and in exponent notation beyond
+/// (1e308 is not printed as 309 digits).
+pub(crate) struct Num(pub(crate) f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        if x.is_finite() && x != 0.0 && !(1e-5..1e16).contains(&x.abs()) {
+            write!(f, "{x:e}")
+        } else {
+            write!(f, "{x}")
+        }
+    }
+}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
@@ -155,28 +197,48 @@ impl fmt::Display for Error {
             }
             Error::QuaternionNotUnit { field, norm } => write!(
                 f,
-                "the attitude quaternion in {field} has norm {norm}, more than {} from 1",
+                "the attitude quaternion in {field} has norm {}, more than {} from 1",
+                Num(norm),
                 crate::QUATERNION_TOLERANCE
             ),
+            Error::Implausible { field, index, value, bound, limit } => write!(
+                f,
+                "{field}[{index}] = {} is not a physical value: its bound ({limit}) is {}",
+                Num(value),
+                Num(bound)
+            ),
+            Error::TimeJump { previous, current, limit } => write!(
+                f,
+                "t = {} s jumps {} s from t = {} s, more than the {} s a sample interval may be; the sample was refused \
+                 (if the next sample follows it, the estimator restarts there)",
+                Num(current),
+                Num(current - previous),
+                Num(previous),
+                Num(limit)
+            ),
             Error::NegativeTension { input, index, value } => {
-                write!(f, "tendon tension {input} (u[{index}]) is {value} N: a tendon can only pull (tension >= 0)")
+                write!(f, "tendon tension {input} (u[{index}]) is {} N: a tendon can only pull (tension >= 0)", Num(value))
             }
-            Error::NegativeWeight { index, value } => write!(f, "weight w[{index}] is {value}, expected >= 0"),
+            Error::NegativeWeight { index, value } => write!(f, "weight w[{index}] is {}, expected >= 0", Num(value)),
             Error::InvalidBandwidth { index, value } => {
-                write!(f, "bandwidth[{index}] is {value} Hz, expected a finite positive number")
+                write!(f, "bandwidth[{index}] is {} Hz, expected a finite positive number", Num(value))
             }
             Error::TimeNotIncreasing { previous, current } => write!(
                 f,
-                "time must increase strictly: t = {current} s follows t = {previous} s (dt = {} s)",
-                current - previous
+                "time must increase strictly: t = {} s follows t = {} s (dt = {} s)",
+                Num(current),
+                Num(previous),
+                Num(current - previous)
             ),
             Error::IrregularInterval { dt, median } => write!(
                 f,
-                "sample interval dt = {dt} s is under 1/{} of the recent median {median} s; the sample was skipped",
-                crate::timing::SHORT_INTERVAL_FACTOR
+                "sample interval dt = {} s is under 1/{} of the recent median {} s; the sample was skipped",
+                Num(dt),
+                crate::timing::SHORT_INTERVAL_FACTOR,
+                Num(median)
             ),
             Error::InvalidParameter { name, value, requirement } => {
-                write!(f, "parameter {name} = {value} must be {requirement}")
+                write!(f, "parameter {name} = {} must be {requirement}", Num(value))
             }
             Error::NonPhysicalInertia { parameter } => write!(
                 f,
@@ -184,12 +246,13 @@ impl fmt::Display for Error {
                  exceeds the sum of the other two)"
             ),
             Error::UnknownParameter => write!(f, "unknown parameter name"),
-            Error::InvalidTolerance { value } => write!(f, "tolerance {value} is not finite and in range"),
-            Error::InvalidSetting { name, value } => write!(f, "setting {name} = {value} is out of range"),
+            Error::InvalidTolerance { value } => write!(f, "tolerance {} is not finite and in range", Num(value)),
+            Error::InvalidSetting { name, value } => write!(f, "setting {name} = {} is out of range", Num(value)),
             Error::FilterDiverged { at } => write!(
                 f,
-                "the Kalman filter diverged at t = {at} s (innovations far outside their covariance, or a \
-                 non-finite covariance): reset it"
+                "the Kalman filter diverged at t = {} s (innovations far outside their covariance, or a \
+                 non-finite state): reset it",
+                Num(at)
             ),
             Error::GeneratedCode { function, status } => {
                 write!(f, "generated function {function} returned status {status}")
@@ -221,6 +284,8 @@ impl Error {
             Error::QuaternionNotUnit { .. } => Status::QuaternionNotUnit,
             Error::NegativeTension { .. } => Status::NegativeTension,
             Error::TimeNotIncreasing { .. } => Status::TimeNotIncreasing,
+            Error::Implausible { .. } => Status::Implausible,
+            Error::TimeJump { .. } => Status::TimeJump,
             Error::IrregularInterval { .. } => Status::IrregularInterval,
             Error::NegativeWeight { .. }
             | Error::InvalidBandwidth { .. }

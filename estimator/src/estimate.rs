@@ -13,7 +13,7 @@ use crate::filter::Decay;
 use crate::generated::WorkArrays;
 use crate::pinv::{self, Estimate};
 use crate::spec::FunctionId;
-use crate::timing::{Interval, IntervalMonitor};
+use crate::timing::{Clock, Interval, IntervalMonitor, Tick};
 use crate::{validate, Error, GeneratedModel, Model, Parameters, Workspace};
 
 /// Evaluates estimate function `id` of model `G` with `work`.
@@ -72,6 +72,7 @@ fn static_with<
 ) -> Result<Estimate<NF>, Error> {
     let q = validate::configuration::<G, NQ, NV, NU, NF>("q", q)?;
     validate::input::<G, NQ, NV, NU, NF>(u.as_slice())?;
+    crate::plausible::sample::<G, NQ, NV, NU, NF>(model.plausibility(), q.as_slice(), &[0.0; NV], u.as_slice())?;
     let p = model.params().as_slice();
     solve(model, work, FunctionId::StaticEstimate, [q.as_slice(), u.as_slice(), p])
 }
@@ -143,7 +144,8 @@ pub fn weighted_estimate<
     rows_with(model, &mut ws.work, &Rows::Weighted(*w), q, v, vd, u)
 }
 
-/// The rows of paper eq. 2 that `rows` selects, solved with `work`.
+/// The rows of paper eq. 2 that `rows` selects, solved with `work`, for a
+/// state not yet checked.
 #[inline(always)]
 fn rows_with<
     G: GeneratedModel<NQ, NV, NU, NF>,
@@ -161,7 +163,28 @@ fn rows_with<
     vd: &SVector<f64, NV>,
     u: &SVector<f64, NU>,
 ) -> Result<Estimate<NF>, Error> {
-    let q = validate::state::<G, NQ, NV, NU, NF>(q, v, u)?;
+    let q = validate::plausible_state::<G, NQ, NV, NU, NF>(model, q, v, u)?;
+    rows_checked(model, work, rows, &q, v, vd, u)
+}
+
+/// [`rows_with`] for a state already checked (normalised q, plausible v and u).
+#[inline(always)]
+fn rows_checked<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    W: WorkArrays,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    work: &mut W,
+    rows: &Rows<NV>,
+    q: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
+    vd: &SVector<f64, NV>,
+    u: &SVector<f64, NU>,
+) -> Result<Estimate<NF>, Error> {
     validate::finite("vd", vd.as_slice())?;
     let p = model.params().as_slice();
     let (q, v, vd, u) = (q.as_slice(), v.as_slice(), vd.as_slice(), u.as_slice());
@@ -172,12 +195,17 @@ fn rows_with<
     }
 }
 
+/// Weights finite and non-negative, and not all zero: a least-squares fit
+/// of no row has no solution.
 fn check_weights<const NV: usize>(w: &SVector<f64, NV>) -> Result<(), Error> {
     validate::finite("w", w.as_slice())?;
-    match w.iter().position(|&v| v < 0.0) {
-        Some(index) => Err(Error::NegativeWeight { index, value: w[index] }),
-        None => Ok(()),
+    if let Some(index) = w.iter().position(|&v| v < 0.0) {
+        return Err(Error::NegativeWeight { index, value: w[index] });
     }
+    if w.iter().all(|&v| v == 0.0) {
+        return Err(Error::InvalidSetting { name: "weights (all zero)", value: 0.0 });
+    }
+    Ok(())
 }
 
 /// Validated parameters of model `G` from a raw parameter vector (dim NP),
@@ -307,8 +335,9 @@ pub struct StaticEstimator<
 > {
     model: Model<G, NQ, NV, NU, NF>,
     work: G::StaticWork,
-    /// The last accepted sample's time: samples must still come in order.
-    last_t: Option<f64>,
+    /// The samples' times: they must still come in order.
+    clock: Clock,
+    restarts: usize,
     estimate: Estimate<NF>,
 }
 
@@ -317,7 +346,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
 {
     /// An estimator for `model`.
     pub fn new(model: Model<G, NQ, NV, NU, NF>) -> Self {
-        Self { model, work: G::StaticWork::default(), last_t: None, estimate: Estimate::zero() }
+        Self { model, work: G::StaticWork::default(), clock: Clock::default(), restarts: 0, estimate: Estimate::zero() }
     }
 
     /// The model it estimates with.
@@ -332,7 +361,8 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
 
     /// The static estimate of one sample with the input it applies; `v` is
     /// checked but plays no part, and `t` must follow the last sample's as
-    /// for every other estimator. Allocates nothing; on error nothing changes.
+    /// for every other estimator. Allocates nothing; on error nothing
+    /// changes but the clock's memory of a refused time (`crate::timing`).
     pub fn update(
         &mut self,
         t: f64,
@@ -340,25 +370,29 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         v: &SVector<f64, NV>,
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        let q = validate::sample::<G, NQ, NV, NU, NF>(t, q, v, u)?;
-        if let Some(previous) = self.last_t {
-            if t <= previous {
-                return Err(Error::TimeNotIncreasing { previous, current: t });
+        let q = validate::sample::<G, NQ, NV, NU, NF>(&self.model, t, q, v, u)?;
+        let tick = match self.clock.judge(t, self.model.plausibility().max_interval) {
+            Ok(tick) => tick,
+            Err(e) => {
+                self.clock.refuse(t, self.model.plausibility().max_interval);
+                return Err(e);
             }
-        }
+        };
         self.estimate = static_with(&self.model, &mut self.work, &q, u)?;
-        self.last_t = Some(t);
+        self.restarts += usize::from(tick == Tick::Restart);
+        self.clock.accept(t);
         Ok(Some(&self.estimate))
     }
 
     /// Forgets the last sample's time (every estimate stands alone).
     pub fn reset(&mut self) {
-        self.last_t = None;
+        self.clock.clear();
     }
 
-    /// Never restarts: 0.
+    /// How often a jump of the clock restarted it (each estimate stands
+    /// alone, so a restart changes nothing but the count).
     pub fn restarts(&self) -> usize {
-        0
+        self.restarts
     }
 }
 
@@ -407,6 +441,7 @@ pub struct DynamicEstimator<
     work: G::DynamicWork,
     rows: Rows<NV>,
     previous: Option<Sample<NV, NU>>,
+    clock: Clock,
     intervals: IntervalMonitor,
     restarts: usize,
     estimate: Estimate<NF>,
@@ -437,6 +472,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             work: G::DynamicWork::default(),
             rows,
             previous: None,
+            clock: Clock::default(),
             intervals: IntervalMonitor::default(),
             restarts: 0,
             estimate: Estimate::zero(),
@@ -453,7 +489,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         self.model = model;
     }
 
-    /// How often a gap in the sample times restarted the differencing.
+    /// How often a gap or a jump in the sample times restarted the differencing.
     pub fn restarts(&self) -> usize {
         self.restarts
     }
@@ -461,6 +497,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     /// Forgets the previous sample; the next update starts afresh.
     pub fn reset(&mut self) {
         self.previous = None;
+        self.clock.clear();
         self.intervals.clear();
     }
 
@@ -468,8 +505,9 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     /// input `u` (dim NU) applied from `t` on. Returns `None` for the first
     /// sample (no acceleration yet) and after a gap, else the estimate at `t`.
     ///
-    /// Allocates nothing. On error the estimator is unchanged, so the next
-    /// valid sample continues from the last accepted one.
+    /// Allocates nothing. On error the estimator is unchanged (but for the
+    /// clock's memory of a refused time, `crate::timing`), so the next valid
+    /// sample continues from the last accepted one.
     pub fn update(
         &mut self,
         t: f64,
@@ -477,32 +515,49 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         v: &SVector<f64, NV>,
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        let q = validate::sample::<G, NQ, NV, NU, NF>(t, q, v, u)?;
+        let q = validate::sample::<G, NQ, NV, NU, NF>(&self.model, t, q, v, u)?;
         let sample = Sample { t, v: *v, u: *u };
-        let Some(previous) = self.previous else {
-            self.previous = Some(sample);
-            return Ok(None);
+        let tick = match self.clock.judge(t, self.model.plausibility().max_interval) {
+            Ok(tick) => tick,
+            Err(e) => {
+                self.clock.refuse(t, self.model.plausibility().max_interval);
+                return Err(e);
+            }
         };
-        // Both times are finite (checked on entry), so dt is never NaN.
-        let dt = t - previous.t;
-        if dt <= 0.0 {
-            return Err(Error::TimeNotIncreasing { previous: previous.t, current: t });
-        }
+        let (previous, dt) = match (tick, self.previous) {
+            (Tick::Next(dt), Some(previous)) => (previous, dt),
+            (Tick::Restart, _) => {
+                self.restart_at(sample);
+                return Ok(None);
+            }
+            _ => {
+                self.previous = Some(sample);
+                self.clock.accept(t);
+                return Ok(None);
+            }
+        };
         match self.intervals.classify(dt) {
             Interval::Short { median } => return Err(Error::IrregularInterval { dt, median }),
             Interval::Gap => {
-                self.restarts += 1;
-                self.intervals.clear();
-                self.previous = Some(sample);
+                self.restart_at(sample);
                 return Ok(None);
             }
             Interval::Normal => {}
         }
         let vd = (v - previous.v) / dt;
-        self.estimate = rows_with(&self.model, &mut self.work, &self.rows, &q, v, &vd, &previous.u)?;
+        self.estimate = rows_checked(&self.model, &mut self.work, &self.rows, &q, v, &vd, &previous.u)?;
         self.intervals.accept(dt);
         self.previous = Some(sample);
+        self.clock.accept(t);
         Ok(Some(&self.estimate))
+    }
+
+    /// Differencing starts over at `sample` (a gap or a jump before it).
+    fn restart_at(&mut self, sample: Sample<NV, NU>) {
+        self.restarts += 1;
+        self.intervals.clear();
+        self.previous = Some(sample);
+        self.clock.accept(sample.t);
     }
 }
 

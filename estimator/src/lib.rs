@@ -70,6 +70,7 @@ mod method;
 mod model;
 mod observer;
 mod pinv;
+mod plausible;
 #[doc(hidden)]
 pub mod spec;
 mod status;
@@ -103,6 +104,7 @@ pub use model::{
 };
 pub use observer::MomentumObserver;
 pub use pinv::Estimate;
+pub use plausible::Plausibility;
 pub use status::Status;
 pub use validate::QUATERNION_TOLERANCE;
 

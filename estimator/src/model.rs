@@ -242,6 +242,7 @@ pub struct Model<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: u
     params: G::Params,
     pinv_rcond: f64,
     resolution: Resolution,
+    plausibility: crate::Plausibility,
     _model: PhantomData<G>,
 }
 
@@ -267,7 +268,13 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
                 return Err(Error::NonPhysicalInertia { parameter: G::Params::specs()[inertia.zz].name });
             }
         }
-        Ok(Self { params, pinv_rcond: DEFAULT_PINV_RCOND, resolution: Resolution::DEFAULT, _model: PhantomData })
+        Ok(Self {
+            params,
+            pinv_rcond: DEFAULT_PINV_RCOND,
+            resolution: Resolution::DEFAULT,
+            plausibility: crate::Plausibility::for_model::<G, NQ, NV, NU, NF>(),
+            _model: PhantomData,
+        })
     }
 
     /// The model with the geometry file's parameters.
@@ -280,6 +287,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
                 params: G::Params::default(),
                 pinv_rcond: DEFAULT_PINV_RCOND,
                 resolution: Resolution::DEFAULT,
+                plausibility: crate::Plausibility::for_model::<G, NQ, NV, NU, NF>(),
                 _model: PhantomData,
             },
         }
@@ -305,9 +313,22 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         Ok(self)
     }
 
-    /// The same numerics with other parameters (validated).
+    /// Sets the plausibility bounds every sample must lie within (see
+    /// [`crate::Plausibility`]; every bound positive).
+    pub fn with_plausibility(mut self, plausibility: crate::Plausibility) -> Result<Self, Error> {
+        plausibility.check()?;
+        self.plausibility = plausibility;
+        Ok(self)
+    }
+
+    /// The same numerics and bounds with other parameters (validated).
     pub fn with_params(&self, params: G::Params) -> Result<Self, Error> {
-        Ok(Self { pinv_rcond: self.pinv_rcond, resolution: self.resolution, ..Self::new(params)? })
+        Ok(Self {
+            pinv_rcond: self.pinv_rcond,
+            resolution: self.resolution,
+            plausibility: self.plausibility,
+            ..Self::new(params)?
+        })
     }
 
     /// The parameters.
@@ -323,6 +344,11 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     /// The physical resolution threshold.
     pub fn resolution(&self) -> Resolution {
         self.resolution
+    }
+
+    /// The plausibility bounds of every sample.
+    pub fn plausibility(&self) -> &crate::Plausibility {
+        &self.plausibility
     }
 
     pub(crate) fn thresholds(&self) -> crate::pinv::Thresholds {

@@ -37,11 +37,11 @@ use nalgebra::SVector;
 use crate::filter::Decay;
 use crate::pinv::{self, Estimate, Solved};
 use crate::spec::FunctionId;
+use crate::timing::{Clock, Tick};
 use crate::{validate, Error, GeneratedModel, Model, Parameters};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct State<const NQ: usize, const NV: usize, const NU: usize> {
-    t: f64,
     /// The last sample's configuration and speeds, to re-evaluate its
     /// momentum when the parameters change.
     q: SVector<f64, NQ>,
@@ -65,6 +65,8 @@ pub struct MomentumObserver<
     work: G::ObserverWork,
     decay: Decay<NV>,
     state: Option<State<NQ, NV, NU>>,
+    clock: Clock,
+    restarts: usize,
     estimate: Estimate<NF>,
 }
 
@@ -83,6 +85,8 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             work: G::ObserverWork::default(),
             decay: Decay::new(&bandwidth_hz)?,
             state: None,
+            clock: Clock::default(),
+            restarts: 0,
             estimate: Estimate::zero(),
         })
     }
@@ -105,11 +109,13 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     /// Forgets every sample; the next update initialises from its state.
     pub fn reset(&mut self) {
         self.state = None;
+        self.clock.clear();
     }
 
-    /// The observer integrates over any interval and never restarts: 0.
+    /// How often a jump of the clock restarted the observer (it integrates
+    /// over any interval up to the plausibility bound, so nothing else does).
     pub fn restarts(&self) -> usize {
-        0
+        self.restarts
     }
 
     /// Replaces the model (new parameters), keeping the residual: the last
@@ -130,8 +136,10 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
 
     /// Feeds sample k (t [s], q, v, and the input u applied from t on).
     /// The first sample after construction or `reset` initialises the
-    /// observer (p_0, r_0 = 0) and returns `None`. Allocates nothing; on
-    /// error the observer is unchanged. Irregular sample intervals need no
+    /// observer (p_0, r_0 = 0) and returns `None`, and so does the sample
+    /// after a jump of the clock (`crate::timing`), where it restarts.
+    /// Allocates nothing; on error the observer is unchanged (but for the
+    /// clock's memory of a refused time). Irregular sample intervals need no
     /// special care: the update integrates the momentum balance over
     /// whatever interval it is given and never divides a noisy difference
     /// by a short one (the residual moves by K_O dt times the mean force).
@@ -142,18 +150,23 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         v: &SVector<f64, NV>,
         u: &SVector<f64, NU>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        let q = validate::sample::<G, NQ, NV, NU, NF>(t, q, v, u)?;
+        let q = validate::sample::<G, NQ, NV, NU, NF>(&self.model, t, q, v, u)?;
         let p = self.model.params().as_slice();
+        let tick = match self.clock.judge(t, self.model.plausibility().max_interval) {
+            Ok(tick) => tick,
+            Err(e) => {
+                self.clock.refuse(t, self.model.plausibility().max_interval);
+                return Err(e);
+            }
+        };
         // Borrowed, not copied: the state is several vectors.
-        let Some(prev) = &self.state else {
+        let (Tick::Next(dt), Some(prev)) = (tick, &self.state) else {
             let (momentum, drift) = momentum_state(&self.model, &mut self.work, &q, v, u)?;
-            self.state = Some(State { t, q, v: *v, u: *u, momentum, drift, residual: SVector::zeros() });
+            self.state = Some(State { q, v: *v, u: *u, momentum, drift, residual: SVector::zeros() });
+            self.restarts += usize::from(tick == Tick::Restart);
+            self.clock.accept(t);
             return Ok(None);
         };
-        let dt = t - prev.t;
-        if dt <= 0.0 {
-            return Err(Error::TimeNotIncreasing { previous: prev.t, current: t });
-        }
         let decay = *self.decay.at(dt);
         let mut s = Solved::<NF>::zeros();
         let (mut residual, mut momentum, mut drift) =
@@ -178,7 +191,8 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         validate::result("momentum_observer", residual.as_slice())?;
         validate::result("momentum_observer", drift.as_slice())?;
         let estimate = pinv::estimate("momentum_observer", &s, self.model.thresholds())?;
-        self.state = Some(State { t, q, v: *v, u: *u, momentum, drift, residual });
+        self.state = Some(State { q, v: *v, u: *u, momentum, drift, residual });
+        self.clock.accept(t);
         self.estimate = estimate;
         Ok(Some(&self.estimate))
     }

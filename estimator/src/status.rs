@@ -34,11 +34,15 @@ pub enum Status {
     IrregularInterval = 9,
     /// The Kalman filter diverged: reset it.
     FilterDiverged = 10,
+    /// A finite value outside the physical plausibility bounds; the sample was refused.
+    Implausible = 11,
+    /// A sample interval longer than the plausibility bound; the sample was refused.
+    TimeJump = 12,
 }
 
 impl Status {
     /// Every status, in value order.
-    pub const ALL: [Status; 11] = [
+    pub const ALL: [Status; 13] = [
         Status::Ok,
         Status::NotFinite,
         Status::NegativeTension,
@@ -50,6 +54,8 @@ impl Status {
         Status::QuaternionNotUnit,
         Status::IrregularInterval,
         Status::FilterDiverged,
+        Status::Implausible,
+        Status::TimeJump,
     ];
 
     /// The status with value `code`, if there is one.
@@ -71,6 +77,8 @@ impl Status {
             Status::QuaternionNotUnit => "AM_QUATERNION_NOT_UNIT",
             Status::IrregularInterval => "AM_IRREGULAR_INTERVAL",
             Status::FilterDiverged => "AM_FILTER_DIVERGED",
+            Status::Implausible => "AM_IMPLAUSIBLE",
+            Status::TimeJump => "AM_TIME_JUMP",
         }
     }
 
@@ -98,6 +106,12 @@ impl Status {
             }
             Status::FilterDiverged => {
                 c"the Kalman filter diverged (innovations far outside their covariance): reset it"
+            }
+            Status::Implausible => {
+                c"a value lies outside its physical plausibility bound (a unit mistake or a corrupted sample); the sample was refused"
+            }
+            Status::TimeJump => {
+                c"the sample's time jumps further than a sample interval may; the sample was refused (if the next one follows it, the estimator restarts there)"
             }
         }
     }

@@ -16,6 +16,19 @@
 //! Until [`MIN_HISTORY`] intervals are known every positive interval is
 //! accepted. Factors of 4 leave ordinary flight-controller jitter (a 1 kHz
 //! loop logging at 0.7 to 1.5 ms) untouched.
+//!
+//! Every sample-by-sample estimator also keeps a [`Clock`], so that one
+//! absurd time stamp cannot wedge it: a sample whose time does not follow
+//! the last accepted one by an interval in (0, `max_interval`] (the
+//! plausibility bound, 1 s by default) is refused (`TimeNotIncreasing` or
+//! `TimeJump`). When it lies further than `max_interval` from the last
+//! accepted time, either way, its time is remembered: if the next sample
+//! follows the remembered time by a plausible interval, the clock really
+//! jumped (a pause in the log, a reboot that reset it) and the estimator
+//! restarts at that sample; if it follows the last accepted time, the
+//! refused one was an outlier and nothing changed. A sample slightly out
+//! of order (within `max_interval` before the last) is refused and
+//! forgotten.
 
 pub use crate::limits::{
     GAP_FACTOR, INTERVAL_WINDOW as WINDOW, MIN_INTERVAL_HISTORY as MIN_HISTORY, SHORT_INTERVAL_FACTOR,
@@ -24,6 +37,70 @@ pub use crate::limits::{
 /// slowly; sorting 15 numbers on every sample would cost more than the
 /// estimate's bookkeeping).
 const REFRESH: usize = 4;
+
+/// What a sample's time means to an estimator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Tick {
+    /// The first sample (or the first after a reset).
+    First,
+    /// The next sample, dt after the last accepted one.
+    Next(f64),
+    /// The clock jumped: the sample follows a refused one; restart here.
+    Restart,
+}
+
+/// The last accepted sample time and the last refused one; see the module
+/// documentation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Clock {
+    last: Option<f64>,
+    refused: Option<f64>,
+}
+
+impl Clock {
+    /// How finite time `t` follows the samples so far, or why it is
+    /// refused. Changes nothing: the caller calls [`Clock::accept`] once
+    /// the sample is taken, [`Clock::refuse`] with the error returned here.
+    pub(crate) fn judge(&self, t: f64, max_interval: f64) -> Result<Tick, crate::Error> {
+        let Some(last) = self.last else { return Ok(Tick::First) };
+        let dt = t - last;
+        if dt > 0.0 && dt <= max_interval {
+            return Ok(Tick::Next(dt));
+        }
+        if let Some(refused) = self.refused {
+            let since = t - refused;
+            if since > 0.0 && since <= max_interval {
+                return Ok(Tick::Restart);
+            }
+        }
+        if dt > 0.0 {
+            Err(crate::Error::TimeJump { previous: last, current: t, limit: max_interval })
+        } else {
+            Err(crate::Error::TimeNotIncreasing { previous: last, current: t })
+        }
+    }
+
+    /// Remembers a time [`Clock::judge`] refused, when it lies further
+    /// than `max_interval` from the last accepted one (a jump or a reset,
+    /// not a sample slightly out of order).
+    pub(crate) fn refuse(&mut self, t: f64, max_interval: f64) {
+        if let Some(last) = self.last {
+            if (t - last).abs() > max_interval {
+                self.refused = Some(t);
+            }
+        }
+    }
+
+    /// Takes the sample at `t`.
+    pub(crate) fn accept(&mut self, t: f64) {
+        *self = Self { last: Some(t), refused: None };
+    }
+
+    /// Forgets every time.
+    pub(crate) fn clear(&mut self) {
+        *self = Self::default();
+    }
+}
 
 /// How an interval compares with the recent ones.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -124,6 +201,37 @@ mod tests {
         assert_eq!(m.classify(0.0041), Interval::Gap);
         m.clear();
         assert_eq!(m.classify(0.006), Interval::Normal);
+    }
+
+    /// One absurd time refused, the clock unchanged; a jump confirmed by
+    /// the next sample restarts; a clock reset to zero restarts too.
+    #[test]
+    fn an_absurd_time_is_refused_and_a_real_jump_restarts() {
+        let mut c = Clock::default();
+        assert_eq!(c.judge(0.0, 1.0), Ok(Tick::First));
+        c.accept(0.0);
+        assert_eq!(c.judge(0.001, 1.0), Ok(Tick::Next(0.001)));
+        c.accept(0.001);
+        // An outlier: refused, and the next sample continues as before.
+        let e = c.judge(1e308, 1.0).unwrap_err();
+        assert!(matches!(e, crate::Error::TimeJump { .. }), "{e:?}");
+        c.refuse(1e308, 1.0);
+        assert_eq!(c.judge(0.002, 1.0), Ok(Tick::Next(0.001)));
+        // A real jump: the first sample after it is refused, the next restarts.
+        c.refuse(100.0, 1.0);
+        assert_eq!(c.judge(100.001, 1.0), Ok(Tick::Restart));
+        c.accept(100.001);
+        assert!(matches!(c.judge(100.002, 1.0), Ok(Tick::Next(dt)) if (dt - 0.001).abs() < 1e-12));
+        // A clock reset to zero.
+        assert!(matches!(c.judge(0.0, 1.0), Err(crate::Error::TimeNotIncreasing { .. })));
+        c.refuse(0.0, 1.0);
+        assert_eq!(c.judge(0.001, 1.0), Ok(Tick::Restart));
+        c.accept(0.001);
+        // Slightly out of order (a duplicate, a sample 0.5 s back): refused
+        // and forgotten, so the duplicate after it is refused too.
+        c.accept(1.0);
+        c.refuse(0.5, 1.0);
+        assert!(matches!(c.judge(1.0, 1.0), Err(crate::Error::TimeNotIncreasing { .. })));
     }
 
     #[test]

@@ -2,7 +2,7 @@
 
 use nalgebra::{ComplexField, SVector};
 
-use crate::{Error, GeneratedModel, InputKind};
+use crate::{Error, GeneratedModel, InputKind, Model};
 
 pub use crate::limits::QUATERNION_TOLERANCE;
 
@@ -97,7 +97,29 @@ pub(crate) fn state<
     Ok(q)
 }
 
-/// One sample of a sample-by-sample estimator: a finite time and a state.
+/// A state an estimate takes: [`state`] and within the model's
+/// plausibility bounds.
+#[inline(always)]
+pub(crate) fn plausible_state<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    q: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
+    u: &SVector<f64, NU>,
+) -> Result<SVector<f64, NQ>, Error> {
+    let q = state::<G, NQ, NV, NU, NF>(q, v, u)?;
+    crate::plausible::sample::<G, NQ, NV, NU, NF>(model.plausibility(), q.as_slice(), v.as_slice(), u.as_slice())?;
+    Ok(q)
+}
+
+/// One sample of a sample-by-sample estimator: a finite time and a
+/// plausible state (the time's own plausibility is the clock's, see
+/// `crate::timing::Clock`).
 #[inline(always)]
 pub(crate) fn sample<
     G: GeneratedModel<NQ, NV, NU, NF>,
@@ -106,13 +128,14 @@ pub(crate) fn sample<
     const NU: usize,
     const NF: usize,
 >(
+    model: &Model<G, NQ, NV, NU, NF>,
     t: f64,
     q: &SVector<f64, NQ>,
     v: &SVector<f64, NV>,
     u: &SVector<f64, NU>,
 ) -> Result<SVector<f64, NQ>, Error> {
     finite("t", &[t])?;
-    state::<G, NQ, NV, NU, NF>(q, v, u)
+    plausible_state::<G, NQ, NV, NU, NF>(model, q, v, u)
 }
 
 /// Results of generated code must be finite when the inputs were.

@@ -414,3 +414,147 @@ fn only_the_models_functions_are_global_symbols() {
     }
     assert!(globals > 4 * FunctionId::ALL.len(), "nm listed only {globals} symbols in {archive}");
 }
+
+// Field data: the reproductions of a hostile embedder's findings. No finite
+// sample, however absurd, may wedge an estimator: each is refused naming
+// its field and bound, and the next plausible sample is taken.
+
+/// Every method of planar4 at hover, with the samples 1 ms apart.
+fn every_estimator() -> Vec<estimator::AnyEstimator<Planar4, 7, 7, 4, 2>> {
+    estimator::Method::ALL
+        .into_iter()
+        .filter(|m| m.is_causal())
+        .map(|m| estimator::AnyEstimator::new(m, Model::with_defaults(), 10.0).unwrap())
+        .collect()
+}
+
+fn hover_u() -> Vector4<f64> {
+    let w = hover_thrust(Model::with_defaults().params());
+    Vector4::new(w, w, 0.5, 0.0)
+}
+
+/// Feeds k hover samples from t0 in 1 ms steps; every one must be taken.
+fn feed_hover(e: &mut estimator::AnyEstimator<Planar4, 7, 7, 4, 2>, t0: f64, k: usize) {
+    let name = e.name();
+    for i in 0..k {
+        let t = t0 + i as f64 * 1e-3;
+        match e.update(t, &Q::zeros(), &Q::zeros(), &hover_u()) {
+            Ok(Some(est)) => assert!(est.force.iter().all(|f| f.is_finite()), "{name}: t = {t}: {}", est.force),
+            Ok(None) => {}
+            Err(err) => panic!("{name}: a plausible sample at t = {t} was refused: {err}"),
+        }
+    }
+}
+
+#[test]
+fn an_absurd_finite_state_is_refused_and_the_next_sample_taken() {
+    // Fails on: a q or v of 1e154 reaching the generated code (a NaN force
+    // returned as a success, then every later sample failing), a
+    // plausibility check that blames the wrong field.
+    for mut e in every_estimator() {
+        feed_hover(&mut e, 0.0, 20);
+        let mut q = Q::zeros();
+        q[0] = 1e154;
+        let err = e.update(0.020, &q, &Q::zeros(), &hover_u()).unwrap_err();
+        assert!(matches!(err, Error::Implausible { field: "q", index: 0, limit: "max_position", .. }), "{err:?}");
+        let mut v = Q::zeros();
+        v[4] = 1e200;
+        let err = e.update(0.020, &Q::zeros(), &v, &hover_u()).unwrap_err();
+        assert!(matches!(err, Error::Implausible { field: "v", index: 4, limit: "max_rate", .. }), "{err:?}");
+        assert_eq!(err.status(), estimator::Status::Implausible);
+        feed_hover(&mut e, 0.020, 20);
+    }
+}
+
+#[test]
+fn absurd_inputs_are_refused() {
+    // Fails on: a thrust of 1e308 taken (the observer and the filter then
+    // refuse every sample), a thrust of -5 N taken, a tension of 1e308
+    // read as a 1e305 N force marked resolved.
+    for mut e in every_estimator() {
+        feed_hover(&mut e, 0.0, 10);
+        for (i, value) in [(0, 1e308), (1, -5.0), (2, 1e308)] {
+            let mut u = hover_u();
+            u[i] = value;
+            let err = e.update(0.010, &Q::zeros(), &Q::zeros(), &u).unwrap_err();
+            assert!(matches!(err, Error::Implausible { field: "u", index, .. } if index == i), "{}: {err:?}", e.name());
+        }
+        feed_hover(&mut e, 0.010, 10);
+    }
+    let p = estimator::Plausibility::for_model::<Planar4, 7, 7, 4, 2>();
+    assert_eq!(p.thrust_range::<Planar4, 7, 7, 4, 2>(0), (-2.5, 7.5));
+    assert_eq!(p.max_tension, 100.0);
+}
+
+#[test]
+fn one_absurd_time_cannot_wedge_the_clock() {
+    // Fails on: t = 1e9 or 1e308 accepted as a gap, after which every good
+    // sample is "time not increasing" until a reset.
+    for mut e in every_estimator() {
+        feed_hover(&mut e, 0.0, 20);
+        for t in [1e9, 1e308] {
+            let err = e.update(t, &Q::zeros(), &Q::zeros(), &hover_u()).unwrap_err();
+            assert!(matches!(err, Error::TimeJump { .. }), "{}: {err:?}", e.name());
+            assert!(!err.to_string().contains("000000000000"), "{err}");
+        }
+        feed_hover(&mut e, 0.020, 20);
+    }
+}
+
+#[test]
+fn a_real_jump_of_the_clock_restarts_at_the_next_sample() {
+    // Fails on: a genuine pause of the log (or a reboot that reset the
+    // clock) wedging the estimator forever.
+    for (jump_to, what) in [(100.0, "a pause"), (0.0, "a reset")] {
+        for mut e in every_estimator() {
+            feed_hover(&mut e, 5.0, 20);
+            let restarts = e.restarts();
+            assert!(e.update(jump_to, &Q::zeros(), &Q::zeros(), &hover_u()).is_err(), "{what}: the jump is refused");
+            feed_hover(&mut e, jump_to + 1e-3, 20);
+            assert_eq!(e.restarts(), restarts + 1, "{}: {what} restarts once", e.name());
+        }
+    }
+}
+
+#[test]
+fn the_kalman_filter_never_takes_a_state_that_is_not_finite() {
+    // With the plausibility bounds opened wide, an absurd but finite sample
+    // reaches the filter. Fails on: AM_OK with a NaN force, then
+    // GENERATED_CODE_FAILED on every good sample (the wedge).
+    let wide = estimator::Plausibility {
+        max_position: 1e300,
+        max_speed: 1e300,
+        max_rate: 1e300,
+        max_angle: 1e300,
+        ..estimator::Plausibility::for_model::<Planar4, 7, 7, 4, 2>()
+    };
+    let model = Model::with_defaults().with_plausibility(wide).unwrap();
+    let mut kf = estimator::planar4::KalmanEstimator::with_defaults(model).unwrap();
+    for k in 0..20 {
+        kf.update(k as f64 * 1e-3, &Q::zeros(), &Q::zeros(), &hover_u()).unwrap();
+    }
+    let mut q = Q::zeros();
+    q[3] = 1e154;
+    match kf.update(0.020, &q, &Q::zeros(), &hover_u()) {
+        Ok(Some(e)) => assert!(e.force.iter().all(|f| f.is_finite()), "success with force {}", e.force),
+        Ok(None) => {}
+        Err(e) => assert!(
+            matches!(e, Error::FilterDiverged { .. } | Error::NonFiniteResult { .. } | Error::GeneratedCode { .. }),
+            "{e:?}"
+        ),
+    }
+    for k in 21..60 {
+        match kf.update(k as f64 * 1e-3, &Q::zeros(), &Q::zeros(), &hover_u()) {
+            Ok(e) => assert!(e.is_none_or(|e| e.force.iter().all(|f| f.is_finite()))),
+            Err(Error::FilterDiverged { .. }) => kf.reset(),
+            Err(e) => panic!("a good sample after the absurd one: {e}"),
+        }
+    }
+}
+
+#[test]
+fn weights_that_are_all_zero_are_refused() {
+    // Fails on: a weighted estimate of no row (a singular fit) accepted.
+    let err = DynamicEstimator::weighted(Model::with_defaults(), Q::zeros()).unwrap_err();
+    assert!(matches!(err, Error::InvalidSetting { .. }), "{err:?}");
+}

@@ -56,6 +56,7 @@ use nalgebra::{ComplexField, SMatrix, SVector};
 
 use crate::estimate::ForceEstimator;
 use crate::pinv::{symmetric_eigen, Estimate};
+use crate::timing::{Clock, Tick};
 use crate::{validate, Error, GeneratedModel, Model};
 
 mod accelerometer;
@@ -109,6 +110,8 @@ pub struct KalmanEstimator<
     settings: KalmanSettings<NV>,
     work: G::FilterWork,
     state: Option<State<NQ, NV, NU, NF, NX>>,
+    clock: Clock,
+    restarts: usize,
     estimate: Estimate<NF>,
 }
 
@@ -162,7 +165,15 @@ impl<
         #[allow(clippy::let_unit_value)]
         let () = Self::LAYOUT;
         settings.check()?;
-        Ok(Self { model, settings, work: G::FilterWork::default(), state: None, estimate: Estimate::zero() })
+        Ok(Self {
+            model,
+            settings,
+            work: G::FilterWork::default(),
+            state: None,
+            clock: Clock::default(),
+            restarts: 0,
+            estimate: Estimate::zero(),
+        })
     }
 
     /// A filter with [`KalmanSettings::defaults`].
@@ -188,11 +199,13 @@ impl<
     /// Forgets every sample: the next update initialises from its measurement.
     pub fn reset(&mut self) {
         self.state = None;
+        self.clock.clear();
     }
 
-    /// The filter never restarts by itself: 0.
+    /// How often a jump of the clock restarted the filter (`crate::timing`);
+    /// a divergence does not: it is the caller's to reset.
     pub fn restarts(&self) -> usize {
-        0
+        self.restarts
     }
 
     /// The estimated thrust-scale factor s (1 before the first sample).
@@ -233,8 +246,11 @@ impl<
     /// standard deviation is infinite are ignored), the input u applied
     /// from t on, and the accelerometer's specific force in the body frame
     /// [m/s^2] if the settings use one. The first sample initialises the
-    /// filter and returns `None`. Allocates nothing; on error the filter is
-    /// unchanged.
+    /// filter and returns `None`, and so does the sample after a jump of the
+    /// clock, where it restarts. Allocates nothing; on error the filter is
+    /// unchanged (but for the clock's memory of a refused time), and it
+    /// never takes a state that is not finite: such an update is a
+    /// [`Error::FilterDiverged`].
     pub fn update_with_accelerometer(
         &mut self,
         t: f64,
@@ -258,20 +274,29 @@ impl<
         acc: Option<&SVector<f64, NF>>,
         recorder: &mut R,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        let q = validate::sample::<G, NQ, NV, NU, NF>(t, q, v, u)?;
+        let q = validate::sample::<G, NQ, NV, NU, NF>(&self.model, t, q, v, u)?;
         if let Some(a) = acc {
             validate::finite("acc", a.as_slice())?;
+            let bound = self.model.plausibility().max_acceleration;
+            crate::plausible::within("acc", 0, a.as_slice(), bound, "max_acceleration")?;
         }
-        let Some(prev) = self.state.as_ref() else {
-            self.state = Some(self.initial(t, &q, v, u));
+        let tick = match self.clock.judge(t, self.model.plausibility().max_interval) {
+            Ok(tick) => tick,
+            Err(e) => {
+                self.clock.refuse(t, self.model.plausibility().max_interval);
+                return Err(e);
+            }
+        };
+        let (Tick::Next(dt), Some(prev)) = (tick, self.state.as_ref()) else {
+            self.state = Some(self.initial(&q, v, u));
+            self.restarts += usize::from(tick == Tick::Restart);
+            self.clock.accept(t);
             return Ok(None);
         };
-        if t <= prev.t {
-            return Err(Error::TimeNotIncreasing { previous: prev.t, current: t });
-        }
-        let dt = t - prev.t;
 
-        // Predict over the interval with the input that acted during it.
+        // Predict over the interval with the input that acted during it. The
+        // filter's own state is plausible (checked when it was taken); if the
+        // model still cannot be evaluated there, the filter has diverged.
         let lin = process::linearize::<G, NQ, NV, NU, NF, NX>(
             &self.model,
             &mut self.work,
@@ -280,7 +305,8 @@ impl<
             &prev.u,
             &prev.x.f,
             prev.x.s,
-        )?;
+        )
+        .map_err(|_| Error::FilterDiverged { at: t })?;
         let phi = process::transition::<NV, NF, NX>(&lin, &prev.x.v, dt, G::QUATERNION.is_some());
         let mut rate = SVector::<f64, NX>::zeros();
         rate.fixed_rows_mut::<NV>(0).copy_from(&prev.x.v);
@@ -367,26 +393,26 @@ impl<
             return Err(Error::FilterDiverged { at: t });
         }
 
-        // Inject the correction into the nominal state.
+        // Inject the correction into the nominal state; a state that is not
+        // finite or not plausible is never taken (it would fail every later
+        // sample): the update is a divergence, and the filter stays as it was.
         x = x.plus::<G, NU, NX>(&dx);
         x.s = x.s.clamp(MIN_THRUST_SCALE, 1.0 / MIN_THRUST_SCALE);
+        if !x.is_finite() || validate::plausible_state::<G, NQ, NV, NU, NF>(&self.model, &x.q, &x.v, u).is_err() {
+            return Err(Error::FilterDiverged { at: t });
+        }
         let streak = if channels > 0 && nis_sum / channels as f64 > DIVERGENCE_NIS { prev_streak + 1 } else { 0 };
         if streak >= DIVERGENCE_SAMPLES {
             return Err(Error::FilterDiverged { at: t });
         }
         let estimate = self.estimate_of(&x.f, &predicted, &lin.j_ee);
-        self.state = Some(State { t, x, p: predicted, u: *u, streak, calm, event });
+        self.state = Some(State { x, p: predicted, u: *u, streak, calm, event });
+        self.clock.accept(t);
         self.estimate = estimate;
         Ok(Some(&self.estimate))
     }
 
-    fn initial(
-        &self,
-        t: f64,
-        q: &SVector<f64, NQ>,
-        v: &SVector<f64, NV>,
-        u: &SVector<f64, NU>,
-    ) -> State<NQ, NV, NU, NF, NX> {
+    fn initial(&self, q: &SVector<f64, NQ>, v: &SVector<f64, NV>, u: &SVector<f64, NU>) -> State<NQ, NV, NU, NF, NX> {
         let s = &self.settings;
         let mut p = SMatrix::<f64, NX, NX>::zeros();
         // Unmeasured components start with a wide prior (1 m, 1 rad; 1 m/s, 1 rad/s).
@@ -405,7 +431,7 @@ impl<
             p[(Self::IS, Self::IS)] = s.initial_thrust_scale_std * s.initial_thrust_scale_std;
         }
         let x = Nominal { q: *q, v: *v, f: SVector::zeros(), s: 1.0, b: SVector::zeros() };
-        State { t, x, p, u: *u, streak: 0, calm: 0, event: 0 }
+        State { x, p, u: *u, streak: 0, calm: 0, event: 0 }
     }
 
     /// The mean over the measured joint channels (q and v of the arm) of
@@ -489,7 +515,7 @@ impl<
     }
 
     fn restarts(&self) -> usize {
-        0
+        self.restarts
     }
 
     fn set_parameters(&mut self, p: &[f64]) -> Result<(), Error> {

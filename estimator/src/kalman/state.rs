@@ -51,6 +51,16 @@ impl<const NQ: usize, const NV: usize, const NF: usize> Nominal<NQ, NV, NF> {
         }
     }
 
+    /// Whether every component is finite.
+    pub(crate) fn is_finite(&self) -> bool {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        finite(self.q.as_slice())
+            && finite(self.v.as_slice())
+            && finite(self.f.as_slice())
+            && self.s.is_finite()
+            && finite(self.b.as_slice())
+    }
+
     /// x (-) y: the error-state vector d with y (+) d = x (the attitude
     /// difference as a body-frame rotation vector).
     #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the smoother
@@ -71,8 +81,6 @@ impl<const NQ: usize, const NV: usize, const NF: usize> Nominal<NQ, NV, NF> {
 /// Everything the filter carries from one sample to the next.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct State<const NQ: usize, const NV: usize, const NU: usize, const NF: usize, const NX: usize> {
-    /// The sample's time [s].
-    pub(crate) t: f64,
     pub(crate) x: Nominal<NQ, NV, NF>,
     /// Covariance of the error state.
     pub(crate) p: SMatrix<f64, NX, NX>,
