@@ -158,6 +158,24 @@ static void bad_samples_change_nothing(am_method method) {
     sample(k, q, v, u);
     EXPECT(am_planar4_estimator_update(e, t, q, v, u, f, &sigma, &has), AM_TIME_NOT_INCREASING);
     EXPECT(am_planar4_estimator_update(e, t - 1.0, q, v, u, f, &sigma, &has), AM_TIME_NOT_INCREASING);
+    /* Finite but absurd values and times: refused, and nothing is wedged. */
+    sample(k, q, v, u);
+    q[0] = 1e154;
+    EXPECT(am_planar4_estimator_update(e, t + 1e-3, q, v, u, f, &sigma, &has), AM_IMPLAUSIBLE);
+    sample(k, q, v, u);
+    v[2] = -1e200;
+    EXPECT(am_planar4_estimator_update(e, t + 1e-3, q, v, u, f, &sigma, &has), AM_IMPLAUSIBLE);
+    sample(k, q, v, u);
+    u[0] = 1e308;
+    EXPECT(am_planar4_estimator_update(e, t + 1e-3, q, v, u, f, &sigma, &has), AM_IMPLAUSIBLE);
+    u[0] = -5.0;
+    EXPECT(am_planar4_estimator_update(e, t + 1e-3, q, v, u, f, &sigma, &has), AM_IMPLAUSIBLE);
+    sample(k, q, v, u);
+    u[3] = 1e308;
+    EXPECT(am_planar4_estimator_update(e, t + 1e-3, q, v, u, f, &sigma, &has), AM_IMPLAUSIBLE);
+    sample(k, q, v, u);
+    EXPECT(am_planar4_estimator_update(e, 1e9, q, v, u, f, &sigma, &has), AM_TIME_JUMP);
+    EXPECT(am_planar4_estimator_update(e, 1e308, q, v, u, f, &sigma, &has), AM_IMPLAUSIBLE); /* beyond max_time */
     if (method == AM_METHOD_DYNAMIC || method == AM_METHOD_DYNAMIC_FILTERED) {
         /* 0.1 ms after a run of 1 ms intervals: skipped. */
         EXPECT(am_planar4_estimator_update(e, t + 1e-4, q, v, u, f, &sigma, &has), AM_IRREGULAR_INTERVAL);
@@ -255,7 +273,7 @@ int main(void) {
     names_and_defaults();
     construction();
     handles_are_checked();
-    for (int m = AM_METHOD_STATIC; m <= AM_METHOD_WEIGHTED; m++) {
+    for (int m = AM_METHOD_STATIC; m <= AM_METHOD_KALMAN; m++) {
         bad_samples_change_nothing((am_method)m);
     }
     spatial_quaternion();

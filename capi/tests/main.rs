@@ -4,3 +4,4 @@
 mod abi;
 mod c_clients;
 mod common;
+mod fuzz;

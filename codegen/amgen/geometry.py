@@ -230,14 +230,22 @@ def _type_name(value) -> str:
             list: "a list", dict: "a table"}.get(type(value), type(value).__name__)
 
 
+# The estimator's bounds on every runtime parameter (estimator::MAX_PARAMETER,
+# MIN_POSITIVE_PARAMETER): beyond them a value is a unit mistake.
+MAX_PARAMETER = 1e6
+MIN_POSITIVE_PARAMETER = 1e-12
+
+
 def _check_number(table: _Table, key: str, value, check: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise table.error(key, f"expected a number, got {_type_name(value)}")
     value = float(value)
     if not math.isfinite(value):
         raise table.error(key, f"must be finite, got {value}")
-    if check == "positive" and not value > 0:
-        raise table.error(key, f"must be positive, got {value}")
+    if abs(value) > MAX_PARAMETER:
+        raise table.error(key, f"must be at most {MAX_PARAMETER:g} in magnitude (SI units), got {value}")
+    if check == "positive" and not value >= MIN_POSITIVE_PARAMETER:
+        raise table.error(key, f"must be positive (at least {MIN_POSITIVE_PARAMETER:g}), got {value}")
     if check == "nonnegative" and value < 0:
         raise table.error(key, f"must be non-negative, got {value}")
     return value

@@ -43,7 +43,11 @@ class BadGeometry(unittest.TestCase):
 
     def test_negative_link_mass_names_the_link(self):
         text = PLANAR.replace("mass = 0.01", "mass = 0.02", 2).replace("mass = 0.01", "mass = -0.01", 1)
-        self.assertProblem(text, "links[2].mass", "must be positive, got -0.01")
+        self.assertProblem(text, "links[2].mass", "must be positive (at least 1e-12), got -0.01")
+
+    def test_an_absurd_magnitude_is_a_unit_mistake(self):
+        # The estimator refuses parameters beyond 1e6 in magnitude; the file is refused first.
+        self.assertProblem(PLANAR.replace("mass = 0.5 ", "mass = 5e7 "), "base.mass", "at most 1e+06 in magnitude")
 
     def test_missing_key(self):
         self.assertProblem(PLANAR.replace("position = [0.1, 0.0]", "# position removed"), "rotors[0].position", "missing")

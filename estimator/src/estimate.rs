@@ -441,6 +441,8 @@ pub struct DynamicEstimator<
     work: G::DynamicWork,
     rows: Rows<NV>,
     previous: Option<Sample<NV, NU>>,
+    /// The time of the last sample that got as far as the interval check.
+    last_arrival: Option<f64>,
     clock: Clock,
     intervals: IntervalMonitor,
     restarts: usize,
@@ -472,6 +474,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             work: G::DynamicWork::default(),
             rows,
             previous: None,
+            last_arrival: None,
             clock: Clock::default(),
             intervals: IntervalMonitor::default(),
             restarts: 0,
@@ -497,6 +500,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     /// Forgets the previous sample; the next update starts afresh.
     pub fn reset(&mut self) {
         self.previous = None;
+        self.last_arrival = None;
         self.clock.clear();
         self.intervals.clear();
     }
@@ -532,10 +536,19 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             }
             _ => {
                 self.previous = Some(sample);
+                self.last_arrival = Some(t);
                 self.clock.accept(t);
                 return Ok(None);
             }
         };
+        // Since the sample before this one, taken or skipped.
+        let arrival = t - self.last_arrival.unwrap_or(previous.t);
+        self.last_arrival = Some(t);
+        if self.intervals.rate_changed(arrival) {
+            // The log's rate changed: differencing starts over at the new one.
+            self.restart_at(sample);
+            return Ok(None);
+        }
         match self.intervals.classify(dt) {
             Interval::Short { median } => return Err(Error::IrregularInterval { dt, median }),
             Interval::Gap => {
@@ -555,6 +568,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     /// Differencing starts over at `sample` (a gap or a jump before it).
     fn restart_at(&mut self, sample: Sample<NV, NU>) {
         self.restarts += 1;
+        self.last_arrival = Some(sample.t);
         self.intervals.clear();
         self.previous = Some(sample);
         self.clock.accept(sample.t);

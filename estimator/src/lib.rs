@@ -100,7 +100,7 @@ pub use kalman::{KalmanSmoother, SampleError, SmootherSample};
 pub use method::{EstimatorSettings, KalmanOptions, Method, DEFAULT_BANDWIDTH};
 pub use model::{
     Constraint, GeneratedModel, InputKind, InputSpec, Model, ParameterSpec, Parameters, Resolution, Workspace,
-    DEFAULT_PINV_RCOND,
+    DEFAULT_PINV_RCOND, MAX_PARAMETER, MIN_POSITIVE_PARAMETER,
 };
 pub use observer::MomentumObserver;
 pub use pinv::Estimate;

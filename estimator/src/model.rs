@@ -20,12 +20,21 @@ pub enum Constraint {
     Finite,
 }
 
+/// The largest magnitude any parameter may have (SI units: 1000 km, a
+/// kilotonne, 1e6 N m/rad): beyond it a value is a unit mistake, and the
+/// generated code's squares and products would overflow.
+pub const MAX_PARAMETER: f64 = 1e6;
+/// The smallest value a positive parameter may have (1 ug, 1 nm, ...):
+/// below it the model's matrices are numerically singular.
+pub const MIN_POSITIVE_PARAMETER: f64 = 1e-12;
+
 impl Constraint {
-    /// Whether `value` satisfies the constraint.
+    /// Whether `value` satisfies the constraint (and lies within
+    /// [`MAX_PARAMETER`] in magnitude).
     pub fn admits(self, value: f64) -> bool {
-        value.is_finite()
+        value.abs() <= MAX_PARAMETER
             && match self {
-                Constraint::Positive => value > 0.0,
+                Constraint::Positive => value >= MIN_POSITIVE_PARAMETER,
                 Constraint::NonNegative => value >= 0.0,
                 Constraint::Finite => true,
             }
@@ -34,9 +43,9 @@ impl Constraint {
     /// The constraint in words, for messages.
     pub fn requirement(self) -> &'static str {
         match self {
-            Constraint::Positive => "finite and positive",
-            Constraint::NonNegative => "finite and non-negative",
-            Constraint::Finite => "finite",
+            Constraint::Positive => "positive, in [1e-12, 1e6]",
+            Constraint::NonNegative => "non-negative, at most 1e6",
+            Constraint::Finite => "finite, at most 1e6 in magnitude",
         }
     }
 }

@@ -38,6 +38,9 @@ pub struct Plausibility {
     /// The longest interval between two samples [s]: a later sample is a
     /// jump of the clock (see `crate::timing`). Default 1.
     pub max_interval: f64,
+    /// Largest |t| [s]. Default 1e10: time since boot, or since the Unix
+    /// epoch (1.7e9 s in 2024) as ROS bags stamp it, but not 1e308.
+    pub max_time: f64,
 }
 
 impl Plausibility {
@@ -60,6 +63,7 @@ impl Plausibility {
             max_tension,
             max_acceleration: 1e3,
             max_interval: 1.0,
+            max_time: 1e10,
         }
     }
 
@@ -74,6 +78,7 @@ impl Plausibility {
             ("max_tension", self.max_tension),
             ("max_acceleration", self.max_acceleration),
             ("max_interval", self.max_interval),
+            ("max_time", self.max_time),
         ] {
             if value.is_nan() || value <= 0.0 {
                 return Err(Error::InvalidSetting { name, value });

@@ -11,7 +11,12 @@
 //!   one over a normal interval;
 //! * dt > [`GAP_FACTOR`] x median: a gap; differencing restarts at this
 //!   sample (no estimate for it, as for a first sample), and the estimator
-//!   counts the restart.
+//!   counts the restart;
+//! * [`MIN_HISTORY`] samples in a row arriving faster than median /
+//!   [`SHORT_INTERVAL_FACTOR`] after the one before them (taken or not):
+//!   the sample rate really changed (a log that switches from 10 Hz to
+//!   1 kHz); differencing restarts at the last of them and the monitor
+//!   learns the new rate, instead of refusing most samples from then on.
 //!
 //! Until [`MIN_HISTORY`] intervals are known every positive interval is
 //! accepted. Factors of 4 leave ordinary flight-controller jitter (a 1 kHz
@@ -121,11 +126,13 @@ pub(crate) struct IntervalMonitor {
     next: usize,
     since_refresh: usize,
     median: f64,
+    /// Samples in a row that arrived a short interval after the one before.
+    shorts: usize,
 }
 
 impl Default for IntervalMonitor {
     fn default() -> Self {
-        Self { recent: [0.0; WINDOW], len: 0, next: 0, since_refresh: 0, median: f64::NAN }
+        Self { recent: [0.0; WINDOW], len: 0, next: 0, since_refresh: 0, median: f64::NAN, shorts: 0 }
     }
 }
 
@@ -141,6 +148,19 @@ impl IntervalMonitor {
         } else {
             Interval::Normal
         }
+    }
+
+    /// Counts a sample that arrived `arrival` after the one before it
+    /// (taken or not); true when [`MIN_HISTORY`] in a row arrived under
+    /// median / [`SHORT_INTERVAL_FACTOR`]: the rate has changed, and the
+    /// caller restarts.
+    pub(crate) fn rate_changed(&mut self, arrival: f64) -> bool {
+        if self.len >= MIN_HISTORY && arrival * SHORT_INTERVAL_FACTOR < self.median {
+            self.shorts += 1;
+        } else {
+            self.shorts = 0;
+        }
+        self.shorts >= MIN_HISTORY
     }
 
     /// Records an accepted interval.
@@ -232,6 +252,27 @@ mod tests {
         c.accept(1.0);
         c.refuse(0.5, 1.0);
         assert!(matches!(c.judge(1.0, 1.0), Err(crate::Error::TimeNotIncreasing { .. })));
+    }
+
+    #[test]
+    fn a_rate_that_really_changed_is_learned() {
+        let mut m = IntervalMonitor::default();
+        for _ in 0..10 {
+            m.accept(0.01);
+        }
+        // 1 kHz after 100 Hz: MIN_HISTORY arrivals in a row say so.
+        for k in 1..MIN_HISTORY {
+            assert!(!m.rate_changed(0.001), "arrival {k}");
+        }
+        assert!(m.rate_changed(0.001));
+        // One early sample among regular ones says nothing.
+        let mut m = IntervalMonitor::default();
+        for _ in 0..10 {
+            m.accept(0.01);
+        }
+        for k in 0..20 {
+            assert!(!m.rate_changed(if k % 3 == 0 { 0.001 } else { 0.01 }));
+        }
     }
 
     #[test]

@@ -135,6 +135,7 @@ pub(crate) fn sample<
     u: &SVector<f64, NU>,
 ) -> Result<SVector<f64, NQ>, Error> {
     finite("t", &[t])?;
+    crate::plausible::within("t", 0, &[t], model.plausibility().max_time, "max_time")?;
     plausible_state::<G, NQ, NV, NU, NF>(model, q, v, u)
 }
 

@@ -268,8 +268,15 @@ fn parameters_are_validated_and_settable_by_name() {
     p.set("link3_mass", -0.01).unwrap();
     assert_eq!(
         Model::new(p),
-        Err(Error::InvalidParameter { name: "link3_mass", value: -0.01, requirement: "finite and positive" })
+        Err(Error::InvalidParameter { name: "link3_mass", value: -0.01, requirement: "positive, in [1e-12, 1e6]" })
     );
+    // Finite but absurd parameters are refused too (a denormal mass, a
+    // length of 1e153 m make the generated code's results non-finite).
+    for (name, value) in [("base_mass", 5e-324), ("link1_length", 1e153), ("link1_com_y", -1e7)] {
+        let mut p = Params::default();
+        p.set(name, value).unwrap();
+        assert!(matches!(Model::new(p), Err(Error::InvalidParameter { .. })), "{name} = {value}");
+    }
     assert_eq!(p.set("no_such_parameter", 1.0), Err(Error::UnknownParameter));
     let mut p = Params::default();
     p.set("joint2_stiffness", 0.0).unwrap();
@@ -492,11 +499,11 @@ fn one_absurd_time_cannot_wedge_the_clock() {
     // sample is "time not increasing" until a reset.
     for mut e in every_estimator() {
         feed_hover(&mut e, 0.0, 20);
-        for t in [1e9, 1e308] {
-            let err = e.update(t, &Q::zeros(), &Q::zeros(), &hover_u()).unwrap_err();
-            assert!(matches!(err, Error::TimeJump { .. }), "{}: {err:?}", e.name());
-            assert!(!err.to_string().contains("000000000000"), "{err}");
-        }
+        let err = e.update(1e9, &Q::zeros(), &Q::zeros(), &hover_u()).unwrap_err();
+        assert!(matches!(err, Error::TimeJump { .. }), "{}: {err:?}", e.name());
+        let err = e.update(1e308, &Q::zeros(), &Q::zeros(), &hover_u()).unwrap_err();
+        assert!(matches!(err, Error::Implausible { field: "t", limit: "max_time", .. }), "{}: {err:?}", e.name());
+        assert!(!err.to_string().contains("000000000000"), "{err}");
         feed_hover(&mut e, 0.020, 20);
     }
 }

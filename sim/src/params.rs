@@ -141,7 +141,7 @@ mod tests {
         assert!(invalid
             .model::<Planar4, 7, 7, 4, 2>()
             .unwrap_err()
-            .contains("base_mass = -1 must be finite and positive"));
+            .contains("base_mass = -1 must be positive, in [1e-12, 1e6]"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -264,7 +264,7 @@ fn a_bad_scenario_names_the_file_key_and_problem() {
         (CUSTOM.replace("seed = 7", "seed = 7\n[params]\nbase_mas = 1.0"), "params.base_mas: unknown parameter"),
         (
             CUSTOM.replace("seed = 7", "seed = 7\n[params]\nbase_mass = -1.0"),
-            "parameter base_mass = -1 must be finite and positive",
+            "parameter base_mass = -1 must be positive, in [1e-12, 1e6]",
         ),
         (CUSTOM.replace("[reference]\n", "[reference]\nposition = [1.0, 1.0]\n"), "reference: give exactly one of"),
         (CUSTOM.replace("duration = 2.0\n", ""), "missing field `duration`"),
