@@ -30,9 +30,9 @@ enum Command {
         /// Model to check (default: every generated model).
         #[arg(long, value_parser = model_arg())]
         model: Option<String>,
-        /// Random states per model.
-        #[arg(long, default_value_t = 50)]
-        samples: usize,
+        /// Random states per model (at least 1: no state, no check).
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+        samples: u64,
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
@@ -110,7 +110,8 @@ fn run(cli: Cli) -> Result<bool, String> {
             };
             let mut ok = true;
             for m in &models {
-                ok &= estimator::with_model!(m.as_str(), verify_model(samples, seed)).ok_or_else(|| unknown(m))??;
+                ok &= estimator::with_model!(m.as_str(), verify_model(samples as usize, seed))
+                    .ok_or_else(|| unknown(m))??;
             }
             Ok(ok)
         }

@@ -157,6 +157,13 @@ pub enum Error {
         /// The number given.
         got: usize,
     },
+    /// Memory an offline pass needs could not be had.
+    TooLarge {
+        /// What needed it.
+        what: &'static str,
+        /// How much [bytes].
+        bytes: usize,
+    },
     /// A method that needs the whole log at once (the smoother) was asked
     /// to estimate sample by sample.
     OfflineMethod {
@@ -263,6 +270,9 @@ impl fmt::Display for Error {
             Error::ArgumentCount { function, what, expected, got } => {
                 write!(f, "generated function {function}: {got} {what} given, expected {expected}")
             }
+            Error::TooLarge { what, bytes } => {
+                write!(f, "{what} needs {} bytes, which could not be had", Num(bytes as f64))
+            }
             Error::OfflineMethod { method } => write!(
                 f,
                 "the {method} needs the whole log at once and cannot estimate sample by sample (use KalmanSmoother::smooth)"
@@ -293,7 +303,8 @@ impl Error {
             | Error::InvalidSetting { .. }
             | Error::ArgumentSize { .. }
             | Error::ArgumentCount { .. }
-            | Error::OfflineMethod { .. } => Status::InvalidArgument,
+            | Error::OfflineMethod { .. }
+            | Error::TooLarge { .. } => Status::InvalidArgument,
             Error::InvalidParameter { .. } | Error::NonPhysicalInertia { .. } | Error::UnknownParameter => {
                 Status::InvalidParameters
             }

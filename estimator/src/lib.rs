@@ -106,7 +106,7 @@ pub use observer::MomentumObserver;
 pub use pinv::Estimate;
 pub use plausible::Plausibility;
 pub use status::Status;
-pub use validate::QUATERNION_TOLERANCE;
+pub use validate::{check_sample, QUATERNION_TOLERANCE};
 
 pub use nalgebra;
 

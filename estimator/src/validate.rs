@@ -117,6 +117,27 @@ pub(crate) fn plausible_state<
     Ok(q)
 }
 
+/// Whether a sample (time, configuration, speeds, input) is one the
+/// estimators of `model` take: finite, a unit quaternion within
+/// [`QUATERNION_TOLERANCE`], no negative tension, within the model's
+/// plausibility bounds. The error names the field and the bound. For the
+/// readers that screen a log before an offline pass (the smoother).
+pub fn check_sample<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    t: f64,
+    q: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
+    u: &SVector<f64, NU>,
+) -> Result<(), Error> {
+    sample::<G, NQ, NV, NU, NF>(model, t, q, v, u).map(|_| ())
+}
+
 /// One sample of a sample-by-sample estimator: a finite time and a
 /// plausible state (the time's own plausibility is the clock's, see
 /// `crate::timing::Clock`).

@@ -5,6 +5,8 @@
 
 #![deny(missing_docs)]
 
+pub mod csv_log;
 pub mod format;
+pub mod lines;
 pub mod output;
 pub mod replay;

@@ -1,38 +1,50 @@
 //! `am estimate`: a flight log through an estimator, row by row.
 //!
-//! Input: CSV with a header; the columns a model needs are found by name
-//! (any order, extra columns ignored): `t`, every coordinate (`x, y,
-//! theta, q1..`, or `x, y, z, qw, qx, qy, qz, a1, b1, ..`), every speed
-//! (`xd, yd, thetad, q1d..`, or `vx, vy, vz, wx, wy, wz, a1d, ..`) and every
-//! input (`u1, u2, tau_t1, tau_t2`), names from the model's manifest. A
-//! row's inputs act from that row's t until the next row (zero-order hold),
-//! as in the simulator's own log. Output: `t`, the force components (`fx,
-//! fy[, fz]`), `sigma_min` and `resolved`, one row per input row; NaN where
-//! the method has no estimate (the dynamic estimate's first row, a skipped
-//! row).
+//! Input: a CSV log ([`crate::csv_log`]): `t`, every coordinate, every
+//! speed and every input by the model's names, any order, extra columns
+//! ignored. A row's inputs act from that row's t until the next row
+//! (zero-order hold), as in the simulator's own log. Output: `t`, the
+//! force components (`fx, fy[, fz]`), `sigma_min` and `resolved`, one row
+//! per input row; NaN where the method has no estimate (the dynamic
+//! estimate's first row, a skipped row).
 //!
-//! Errors (each names its line and column, nothing is written): a missing
-//! or duplicated column, a cell that is not a finite number, a row with
-//! too few cells, time not strictly increasing, a negative tension, a
-//! quaternion off unit norm by more than 1e-3. Warnings (reported, the run
-//! goes on): a sample interval far shorter than the recent ones (the row
-//! gets no estimate) and a gap (differencing restarts after it).
+//! Every causal method streams: each output row is handed on as soon as
+//! its input row is read, so memory does not grow with the log. The
+//! smoother needs the whole log: it holds every row, within
+//! [`SMOOTHER_MEMORY_LIMIT`], and is refused, with the size it would need,
+//! beyond it.
+//!
+//! Errors (each names its line and column; the run stops and its output is
+//! not kept): a missing or duplicated column, a cell that is not a finite
+//! number, a row with too few cells, a line too long, time not strictly
+//! increasing, a negative tension, a quaternion off unit norm by more than
+//! `QUATERNION_TOLERANCE`. Warnings (the run goes on; the row gets no
+//! estimate): a value outside the model's plausibility bounds (a unit
+//! mistake, a corrupted row), a time that jumps further than a sample
+//! interval may, a sample interval far shorter than the recent ones, a
+//! gap or a jump after which the estimator restarts, a diverged Kalman
+//! filter (it restarts at the next row).
 //!
 //! The accelerometer columns `acc_x, acc_y[, acc_z]` (the specific force in
 //! the body frame [m/s^2], as the simulator logs it), when all are present,
 //! go to the Kalman filter and the smoother, with `--sigma-acc` or the
 //! default: the TDK ICM-42688-P's noise density over a 1 kHz log's band.
-//! The smoother reads the whole log, then writes every row.
 
-use std::io::Read;
+use std::io::{self, Read, Write};
 
 use estimator::nalgebra::SVector;
-use estimator::{Error, ForceEstimator, GeneratedModel, InputKind, Model};
-
+use estimator::{AnyEstimator, Error, ForceEstimator, GeneratedModel, KalmanSmoother, Model, SmootherSample};
 use estimator::{EstimatorSettings, Method};
+
+use crate::csv_log::{CsvLog, LogSample};
 
 /// At most this many problems are listed before the replay stops.
 pub const MAX_REPORTED: usize = 20;
+
+/// The memory the smoother may hold a log in [bytes]: 4 GiB, a sixth of
+/// this project's 24 GiB machines. About 10 KB per row for spatial4 (its
+/// covariance-sized gain), 2 KB for planar4: 400,000 and 2,000,000 rows.
+pub const SMOOTHER_MEMORY_LIMIT: usize = 4 << 30;
 
 /// One output row.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,7 +59,20 @@ pub struct Row<const NF: usize> {
     pub resolved: Option<bool>,
 }
 
-/// A replay's output: the rows and what was worth saying about them.
+impl<const NF: usize> Row<NF> {
+    fn empty(t: f64) -> Self {
+        Self { t, force: SVector::from_element(f64::NAN), sigma_min: f64::NAN, resolved: None }
+    }
+
+    fn of(t: f64, e: Option<&estimator::Estimate<NF>>) -> Self {
+        match e {
+            Some(e) => Self { t, force: e.force, sigma_min: e.sigma_min(), resolved: Some(e.resolved()) },
+            None => Self::empty(t),
+        }
+    }
+}
+
+/// A replay's output, collected: the rows and what was worth saying.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Replayed<const NF: usize> {
     /// One row per input row.
@@ -56,258 +81,324 @@ pub struct Replayed<const NF: usize> {
     pub warnings: Vec<String>,
 }
 
-/// The column index of each quantity the model needs.
-struct Columns<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
-    t: usize,
-    q: [usize; NQ],
-    v: [usize; NV],
-    u: [usize; NU],
-    /// The accelerometer's columns, when the log has all of them.
-    acc: Option<[usize; NF]>,
-}
-
 /// The accelerometer noise `am estimate` assumes without `--sigma-acc`
 /// [m/s^2]: the ICM-42688-P's density over the band of a 1 kHz log.
 pub fn default_sigma_acc() -> f64 {
     estimator::sample_sigma(estimator::ICM42688P_DENSITY, 1000.0)
 }
 
-fn columns<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
-    header: &csv::StringRecord,
-) -> Result<Columns<NQ, NV, NU, NF>, Vec<String>> {
-    let mut problems = Vec::new();
-    for (i, name) in header.iter().enumerate() {
-        if let Some(j) = header.iter().skip(i + 1).position(|other| other.trim() == name.trim()) {
-            problems.push(format!(
-                "column {:?} appears twice (columns {} and {}): which one to use is ambiguous",
-                name.trim(),
-                i + 1,
-                i + j + 2
-            ));
-        }
-    }
-    let find = |name: &str| header.iter().position(|h| h.trim() == name);
-    let mut missing = Vec::new();
-    let mut need = |name: &str| -> usize {
-        find(name).unwrap_or_else(|| {
-            missing.push(name.to_string());
-            usize::MAX
-        })
-    };
-    let t = need("t");
-    let q = std::array::from_fn(|i| need(G::COORDINATES[i]));
-    let v = std::array::from_fn(|i| need(G::VELOCITIES[i]));
-    let u = std::array::from_fn(|i| need(G::INPUTS[i].name));
-    if !missing.is_empty() {
-        problems.push(format!(
-            "missing column(s) {} (model {} needs t, {}, {}, {})",
-            missing.join(", "),
-            G::NAME,
-            G::COORDINATES.join(", "),
-            G::VELOCITIES.join(", "),
-            G::INPUTS.iter().map(|i| i.name).collect::<Vec<_>>().join(", ")
-        ));
-    }
-    let axes = crate::format::axes(&G::FORCE_AXES);
-    let acc: Vec<Option<usize>> = axes.iter().map(|a| find(&format!("acc_{a}"))).collect();
-    let acc = acc.iter().all(Option::is_some).then(|| std::array::from_fn(|k| acc[k].unwrap_or(0)));
-    if problems.is_empty() {
-        Ok(Columns { t, q, v, u, acc })
-    } else {
-        Err(problems)
-    }
-}
-
-/// Replays `input` through `method`; on failure, every problem found (up
-/// to [`MAX_REPORTED`]), each naming its line and column.
+/// Replays `input` through `method`, collecting the rows and warnings (for
+/// tests and bindings; `am estimate` streams with [`replay_into`]).
 pub fn replay<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     model: Model<G, NQ, NV, NU, NF>,
     method: Method,
     settings: &EstimatorSettings<NV>,
     input: impl Read,
 ) -> Result<Replayed<NF>, Vec<String>> {
-    // Not csv's own trimming: it drops the record positions the messages need.
-    let mut reader = csv::ReaderBuilder::new().from_reader(input);
-    let mut header = reader.headers().map_err(|e| vec![format!("cannot read the header: {e}")])?.clone();
-    // A byte-order mark from a spreadsheet export is not part of the first name.
-    if let Some(first) = header.get(0).and_then(|h| h.strip_prefix('\u{feff}')) {
-        let mut fields: Vec<String> = header.iter().map(str::to_string).collect();
-        fields[0] = first.to_string();
-        header = csv::StringRecord::from(fields);
-    }
-    let cols = columns::<G, NQ, NV, NU, NF>(&header)?;
+    let mut out = Replayed::default();
+    let mut warnings = Vec::new();
+    replay_into(
+        model,
+        method,
+        settings,
+        input,
+        &mut |row| {
+            out.rows.push(*row);
+            Ok(())
+        },
+        &mut |w| warnings.push(w),
+    )?;
+    out.warnings = warnings;
+    Ok(out)
+}
+
+/// Replays `input` through `method`, handing every output row to `rows` as
+/// it is made (a causal method streams; the smoother hands its rows on at
+/// the end) and every warning to `warn`. Returns the number of rows, or
+/// every problem found (up to [`MAX_REPORTED`]), each naming its line and
+/// column; then the rows handed on must be discarded.
+pub fn replay_into<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: Model<G, NQ, NV, NU, NF>,
+    method: Method,
+    settings: &EstimatorSettings<NV>,
+    input: impl Read,
+    rows: &mut dyn FnMut(&Row<NF>) -> io::Result<()>,
+    warn: &mut dyn FnMut(String),
+) -> Result<usize, Vec<String>> {
+    let mut log = CsvLog::<_, G, NQ, NV, NU, NF>::open(input)?;
     let mut settings = *settings;
-    if cols.acc.is_some() && settings.kalman.sigma_acc.is_none() {
+    if !log.has_accelerometer() {
+        settings.kalman.sigma_acc = None;
+    } else if settings.kalman.sigma_acc.is_none() {
         settings.kalman.sigma_acc = Some(default_sigma_acc());
     }
-    if cols.acc.is_none() {
-        settings.kalman.sigma_acc = None;
-    }
-    let settings = &settings;
+    let model = model.with_resolution(settings.resolution).map_err(|e| vec![format!("{}: {e}", method.name())])?;
     // The smoother's settings are checked up front by building its filter.
     let sample_by_sample = if method.is_causal() { method } else { Method::Kalman };
-    let mut estimator = estimator::AnyEstimator::with_settings(sample_by_sample, model, settings)
+    let mut estimator = AnyEstimator::with_settings(sample_by_sample, model, &settings)
         .map_err(|e| vec![format!("{}: {e}", method.name())])?;
-    // The smoother's log, read whole before it runs.
-    let mut log: Vec<estimator::SmootherSample<NQ, NV, NU, NF>> = Vec::new();
-    let mut out = Replayed::default();
+    let quaternion_columns = || G::COORDINATES[G::QUATERNION.unwrap_or(0)..][..4].join(", ");
     let mut problems = Vec::new();
-    let mut previous_t: Option<f64> = None;
-    let mut record = csv::StringRecord::new();
-    let nan = Row { t: f64::NAN, force: SVector::from_element(f64::NAN), sigma_min: f64::NAN, resolved: None };
-    // Lines are counted here, one record per line after the header: csv's
-    // own line numbers drift by one per CRLF line ending.
-    for line in 2.. {
-        match reader.read_record(&mut record) {
-            Ok(false) => break,
-            Ok(true) => {}
-            Err(e) => {
-                problems.push(format!("line {line}: {e}"));
-                break;
-            }
-        }
-        let mut bad = Vec::new();
-        let mut cell = |index: usize| -> f64 {
-            let name = &header[index];
-            match record.get(index).map(|c| c.trim().parse::<f64>()) {
-                Some(Ok(v)) if v.is_finite() => v,
-                Some(Ok(v)) => {
-                    bad.push(format!("line {line}, column {name}: {v} is not finite"));
-                    f64::NAN
+    let mut count = 0usize;
+    // The smoother's log, held whole, and the rows it leaves out.
+    let mut held: Vec<(u64, SmootherSample<NQ, NV, NU, NF>)> = Vec::new();
+    let mut left_out: Vec<(usize, f64)> = Vec::new();
+    // The row as read (its line too) and what the smoother holds of it.
+    let per_row = core::mem::size_of::<(u64, SmootherSample<NQ, NV, NU, NF>)>()
+        + <G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::BYTES_PER_SAMPLE;
+    // The time of the last row an estimator took (for the restart messages).
+    let mut taken_t: Option<f64> = None;
+    while let Some(next) = log.next_sample() {
+        let s: LogSample<NQ, NV, NU, NF> = match next {
+            Ok(s) => s,
+            Err(mut bad) => {
+                problems.append(&mut bad);
+                if problems.len() >= MAX_REPORTED {
+                    break;
                 }
-                Some(Err(_)) => {
-                    let text: String = record.get(index).unwrap_or("").chars().take(40).collect();
-                    bad.push(format!("line {line}, column {name}: {text:?} is not a number"));
-                    f64::NAN
-                }
-                None => {
-                    bad.push(format!("line {line}, column {name}: missing (the row is short)"));
-                    f64::NAN
-                }
+                continue;
             }
         };
-        let t = cell(cols.t);
-        let q = SVector::<f64, NQ>::from_fn(|i, _| cell(cols.q[i]));
-        let v = SVector::<f64, NV>::from_fn(|i, _| cell(cols.v[i]));
-        let u = SVector::<f64, NU>::from_fn(|i, _| cell(cols.u[i]));
-        let acc = cols.acc.map(|a| SVector::<f64, NF>::from_fn(|k, _| cell(a[k])));
-        if bad.is_empty() {
-            if let Some(prev) = previous_t {
-                if t <= prev {
-                    bad.push(format!(
-                        "line {line}: t = {t} s does not follow t = {prev} s (time must increase strictly)"
-                    ));
+        let line = s.line;
+        if !method.is_causal() {
+            match smoother_screen(&model, &s, taken_t) {
+                Screen::Take => {
+                    if (held.len() + 1).saturating_mul(per_row) > SMOOTHER_MEMORY_LIMIT {
+                        return Err(vec![format!(
+                            "line {line}: the smoother holds every row, {per_row} bytes each for {}: {} rows would \
+                             exceed its {} GiB; smooth a shorter stretch of the log, or use --method kalman, which streams",
+                            G::NAME,
+                            held.len() + 1,
+                            SMOOTHER_MEMORY_LIMIT >> 30
+                        )]);
+                    }
+                    if held.try_reserve(1).is_err() {
+                        return Err(vec![format!(
+                            "line {line}: out of memory holding {} rows for the smoother",
+                            held.len()
+                        )]);
+                    }
+                    held.push((line, SmootherSample { t: s.t, q: s.q, v: s.v, u: s.u, acc: s.acc }));
+                    taken_t = Some(s.t);
                 }
-            }
-            for (i, spec) in G::INPUTS.iter().enumerate() {
-                if spec.kind == InputKind::Tension && u[i] < 0.0 {
-                    bad.push(format!(
-                        "line {line}, column {}: negative tendon tension {} N (a tendon only pulls)",
-                        spec.name, u[i]
-                    ));
+                Screen::Warn(w) => {
+                    warn(format!("line {line}: {w}; the row has no estimate"));
+                    left_out.push((count, s.t));
                 }
+                Screen::Problem(p) if p.starts_with("column") => problems.push(format!("line {line}, {p}")),
+                Screen::Problem(p) => problems.push(format!("line {line}: {p}")),
             }
-        }
-        if bad.is_empty() && !method.is_causal() {
-            // Checked now, so that a bad row is named by its line.
-            if let Err(e) = estimator::manifold::normalize::<G, NQ, NV, NU, NF>(&q) {
-                let names = &G::COORDINATES[G::QUATERNION.unwrap_or(0)..][..4];
-                bad.push(format!("line {line}, columns {}: {e}", names.join(", ")));
-            }
-            log.push(estimator::SmootherSample { t, q, v, u, acc });
-            previous_t = Some(t);
-        } else if bad.is_empty() {
+            count += 1;
+        } else {
             let restarts = estimator.restarts();
-            match estimator.update_with_accelerometer(t, &q, &v, &u, acc.as_ref()) {
-                Ok(Some(e)) => {
-                    out.rows.push(Row { t, force: e.force, sigma_min: e.sigma_min(), resolved: Some(e.resolved()) })
-                }
-                Ok(None) => {
-                    if estimator.restarts() != restarts {
-                        out.warnings.push(format!(
+            let row = match estimator.update_with_accelerometer(s.t, &s.q, &s.v, &s.u, s.acc.as_ref()) {
+                Ok(e) => {
+                    let row = Row::of(s.t, e);
+                    if e.is_none() && estimator.restarts() != restarts {
+                        warn(format!(
                             "line {line}: a gap of {} s in the sample times; differencing restarts here",
-                            t - previous_t.unwrap_or(t)
+                            s.t - taken_t.unwrap_or(s.t)
                         ));
                     }
-                    out.rows.push(Row { t, ..nan });
+                    taken_t = Some(s.t);
+                    Some(row)
                 }
                 Err(e @ Error::FilterDiverged { .. }) => {
-                    out.warnings.push(format!("line {line}: {e}; it restarts at the next row"));
+                    warn(format!("line {line}: {e}; it restarts at the next row"));
                     estimator.reset();
-                    out.rows.push(Row { t, ..nan });
+                    Some(Row::empty(s.t))
                 }
-                Err(e @ Error::IrregularInterval { .. }) => {
-                    out.warnings.push(format!("line {line}: {e}; the row has no estimate"));
-                    out.rows.push(Row { t, ..nan });
+                Err(e @ (Error::IrregularInterval { .. } | Error::Implausible { .. } | Error::TimeJump { .. })) => {
+                    warn(format!("line {line}: {e}; the row has no estimate"));
+                    Some(Row::empty(s.t))
+                }
+                Err(Error::TimeNotIncreasing { previous, current }) => {
+                    problems.push(format!(
+                        "line {line}: t = {current} s does not follow t = {previous} s (time must increase strictly)"
+                    ));
+                    None
                 }
                 Err(e @ Error::QuaternionNotUnit { .. }) => {
-                    let names = &G::COORDINATES[G::QUATERNION.unwrap_or(0)..][..4];
-                    bad.push(format!("line {line}, columns {}: {e}", names.join(", ")));
+                    problems.push(format!("line {line}, columns {}: {e}", quaternion_columns()));
+                    None
                 }
-                Err(e) => bad.push(format!("line {line}: {e}")),
+                Err(Error::NegativeTension { input, value, .. }) => {
+                    problems.push(format!("line {line}, column {input}: {}", negative_tension(value)));
+                    None
+                }
+                Err(e) => {
+                    problems.push(format!("line {line}: {e}"));
+                    None
+                }
+            };
+            if let (Some(row), true) = (row, problems.is_empty()) {
+                rows(&row).map_err(|e| vec![format!("writing the estimates: {e}")])?;
             }
-            previous_t = Some(t);
+            count += 1;
         }
-        problems.extend(bad);
         if problems.len() >= MAX_REPORTED {
-            problems.truncate(MAX_REPORTED);
-            problems.push(format!("stopped after {MAX_REPORTED} problems"));
             break;
         }
     }
-    if !method.is_causal() && problems.is_empty() {
-        match smooth_log(model, settings, &log) {
-            Ok(rows) => out.rows = rows,
-            // Rows are read one per line after the header.
-            Err(e) => problems.push(format!("line {}: {}: {}", e.sample + 2, method.name(), e.error)),
-        }
+    if problems.len() >= MAX_REPORTED {
+        problems.truncate(MAX_REPORTED);
+        problems.push(format!("stopped after {MAX_REPORTED} problems"));
     }
-    if out.rows.is_empty() && problems.is_empty() {
+    if problems.is_empty() && count == 0 {
         problems.push("the log has no data rows".into());
     }
-    if problems.is_empty() {
-        Ok(out)
-    } else {
-        Err(problems)
+    if !problems.is_empty() {
+        return Err(problems);
+    }
+    if !method.is_causal() {
+        smooth_rows(model, &settings, &held, &left_out, count, rows)?;
+    }
+    Ok(count)
+}
+
+fn negative_tension(value: f64) -> String {
+    format!("negative tendon tension {value} N (a tendon only pulls)")
+}
+
+/// What the smoother's screen says of a row.
+enum Screen {
+    Take,
+    Warn(String),
+    Problem(String),
+}
+
+/// The checks the causal estimators make of each sample, made before the
+/// smoother holds the row: implausible values are left out with a
+/// warning; a negative tension, an off-unit quaternion or time going
+/// backwards are the log's problems.
+fn smoother_screen<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    s: &LogSample<NQ, NV, NU, NF>,
+    taken_t: Option<f64>,
+) -> Screen {
+    if let Some(previous) = taken_t {
+        if s.t <= previous {
+            return Screen::Problem(format!(
+                "t = {} s does not follow t = {previous} s (time must increase strictly)",
+                s.t
+            ));
+        }
+    }
+    let checked = estimator::check_sample(model, s.t, &s.q, &s.v, &s.u).and_then(|()| match &s.acc {
+        Some(a) => {
+            let bound = model.plausibility().max_acceleration;
+            match a.iter().position(|x| x.abs() > bound) {
+                Some(index) => {
+                    Err(Error::Implausible { field: "acc", index, value: a[index], bound, limit: "max_acceleration" })
+                }
+                None => Ok(()),
+            }
+        }
+        None => Ok(()),
+    });
+    match checked {
+        Ok(()) => Screen::Take,
+        Err(e @ Error::Implausible { .. }) => Screen::Warn(e.to_string()),
+        Err(e @ Error::QuaternionNotUnit { .. }) => {
+            let names = &G::COORDINATES[G::QUATERNION.unwrap_or(0)..][..4];
+            Screen::Problem(format!("columns {}: {e}", names.join(", ")))
+        }
+        Err(Error::NegativeTension { input, value, .. }) => {
+            Screen::Problem(format!("column {input}: {}", negative_tension(value)))
+        }
+        Err(e) => Screen::Problem(e.to_string()),
     }
 }
 
-/// Writes the output CSV: t, force components, sigma_min, resolved (1/0, NaN without an estimate).
-pub fn write<const NF: usize>(rows: &[Row<NF>], axes: &[&str; NF], out: impl std::io::Write) -> Result<(), csv::Error> {
-    let mut w = csv::Writer::from_writer(out);
-    let mut header = vec!["t".to_string()];
-    header.extend(axes.iter().map(|a| a.to_string()));
-    header.push("sigma_min".into());
-    header.push("resolved".into());
-    w.write_record(&header)?;
-    let mut numbers = crate::format::Numbers::default();
-    for row in rows {
-        let resolved = row.resolved.map_or(f64::NAN, |r| f64::from(u8::from(r)));
-        for v in std::iter::once(row.t).chain(row.force.iter().copied()).chain([row.sigma_min, resolved]) {
-            w.write_field(numbers.format(v))?;
+/// The smoother over the rows it held; every input row gets an output row
+/// (those left out, none).
+fn smooth_rows<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: Model<G, NQ, NV, NU, NF>,
+    settings: &EstimatorSettings<NV>,
+    held: &[(u64, SmootherSample<NQ, NV, NU, NF>)],
+    left_out: &[(usize, f64)],
+    count: usize,
+    rows: &mut dyn FnMut(&Row<NF>) -> io::Result<()>,
+) -> Result<(), Vec<String>> {
+    let samples: Vec<SmootherSample<NQ, NV, NU, NF>> = held.iter().map(|(_, s)| *s).collect();
+    let estimates = G::Kalman::smooth(model, settings.kalman.settings::<G, NQ, NU, NF>(), &samples).map_err(|e| {
+        let line = held.get(e.sample).map_or(0, |(line, _)| *line);
+        vec![format!("line {line}: smoother: {}", e.error)]
+    })?;
+    let (mut next_held, mut skipped) = (0usize, left_out.iter().peekable());
+    let write = |e| vec![format!("writing the estimates: {e}")];
+    for index in 0..count {
+        if let Some(&&(_, t)) = skipped.peek().filter(|(i, _)| *i == index) {
+            skipped.next();
+            // A row left out keeps its place and its time, with no estimate.
+            rows(&Row::empty(t)).map_err(write)?;
+            continue;
         }
-        w.write_record(std::iter::empty::<&[u8]>())?;
+        let (_, s) = held[next_held];
+        rows(&Row::of(s.t, estimates[next_held].as_ref())).map_err(write)?;
+        next_held += 1;
     }
-    w.flush()?;
     Ok(())
 }
 
-/// The smoother over a whole log, one row per sample.
-fn smooth_log<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
-    model: Model<G, NQ, NV, NU, NF>,
-    settings: &EstimatorSettings<NV>,
-    log: &[estimator::SmootherSample<NQ, NV, NU, NF>],
-) -> Result<Vec<Row<NF>>, estimator::SampleError> {
-    use estimator::KalmanSmoother;
-    let model =
-        model.with_resolution(settings.resolution).map_err(|error| estimator::SampleError { sample: 0, error })?;
-    let estimates = G::Kalman::smooth(model, settings.kalman.settings::<G, NQ, NU, NF>(), log)?;
-    Ok(log
-        .iter()
-        .zip(estimates)
-        .map(|(s, e)| match e {
-            Some(e) => Row { t: s.t, force: e.force, sigma_min: e.sigma_min(), resolved: Some(e.resolved()) },
-            None => Row { t: s.t, force: SVector::from_element(f64::NAN), sigma_min: f64::NAN, resolved: None },
-        })
-        .collect())
+/// Writes estimate rows as CSV: `t`, the force components, `sigma_min`,
+/// `resolved` (1/0, NaN without an estimate).
+pub struct EstimateWriter<W: Write> {
+    csv: csv::Writer<W>,
+    numbers: crate::format::Numbers,
+}
+
+impl<W: Write> EstimateWriter<W> {
+    /// A writer of rows with force axes `axes`; writes the header.
+    pub fn new<const NF: usize>(out: W, axes: &[&str; NF]) -> Result<Self, csv::Error> {
+        let mut csv = csv::Writer::from_writer(out);
+        let mut header = vec!["t".to_string()];
+        header.extend(axes.iter().map(|a| a.to_string()));
+        header.push("sigma_min".into());
+        header.push("resolved".into());
+        csv.write_record(&header)?;
+        Ok(Self { csv, numbers: crate::format::Numbers::default() })
+    }
+
+    /// One row.
+    pub fn row<const NF: usize>(&mut self, row: &Row<NF>) -> Result<(), csv::Error> {
+        let resolved = row.resolved.map_or(f64::NAN, |r| f64::from(u8::from(r)));
+        for v in std::iter::once(row.t).chain(row.force.iter().copied()).chain([row.sigma_min, resolved]) {
+            self.csv.write_field(self.numbers.format(v))?;
+        }
+        self.csv.write_record(std::iter::empty::<&[u8]>())
+    }
+
+    /// Flushes what was written.
+    pub fn flush(&mut self) -> io::Result<()> {
+        self.csv.flush()
+    }
+}
+
+/// Writes the output CSV of collected rows.
+pub fn write<const NF: usize>(rows: &[Row<NF>], axes: &[&str; NF], out: impl Write) -> Result<(), csv::Error> {
+    let mut w = EstimateWriter::new(out, axes)?;
+    for row in rows {
+        w.row(row)?;
+    }
+    w.flush()?;
+    Ok(())
 }

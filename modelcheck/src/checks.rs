@@ -185,6 +185,10 @@ pub fn verify<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
     samples: usize,
     seed: u64,
 ) -> Result<Vec<Check>, Error> {
+    if samples == 0 {
+        // No state checked is no check passed.
+        return Err(Error::InvalidSetting { name: "samples", value: 0.0 });
+    }
     let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
     let params = *model.params();
     let p = params.as_slice();

@@ -58,12 +58,17 @@ pub struct Run<const NQ: usize, const NV: usize, const NU: usize, const NF: usiz
     pub estimators: Vec<EstimatorSpec<NV>>,
     /// estimates[m][k]: estimator m at sample k (None while it warms up).
     pub estimates: Vec<Vec<Option<Estimate<NF>>>>,
+    /// resets[m]: how often estimator m diverged and was reset (the Kalman
+    /// filter; what a flight stack does with a diverged filter).
+    pub resets: Vec<usize>,
     /// Contact mode switches located by the integrator: (time, wall, now in contact).
     pub switches: Vec<(f64, usize, bool)>,
     /// The integrator's work counts.
     pub stats: Stats,
     /// Wall-clock time of the run, logging excluded.
     pub elapsed: Duration,
+    /// What the run did that its caller should know (a method skipped).
+    pub notes: Vec<String>,
 }
 
 impl<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> Run<NQ, NV, NU, NF> {
@@ -72,6 +77,13 @@ impl<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> Run<NQ,
         self.switches.iter().find(|(_, _, onset)| *onset).map(|(t, _, _)| *t)
     }
 }
+
+/// The memory a run may hold [bytes]: 4 GiB, a sixth of this project's
+/// 24 GiB machines. A run keeps every sample and every estimate (about
+/// 1.1 kB per sample for spatial4 with every method, 0.7 kB for planar4)
+/// and the offline smoother its records (9.8 and 1.8 kB more): a 1000 s
+/// spatial4 run at 1 kHz fits without the smoother, which it then skips.
+pub const MEMORY_LIMIT: usize = 4 << 30;
 
 #[derive(Debug)]
 /// Why a run stopped.
@@ -96,6 +108,13 @@ pub enum SimError {
     },
     /// The model refused a state.
     Model(estimator::Error),
+    /// The run would need more than [`MEMORY_LIMIT`].
+    TooLarge {
+        /// What it would need [bytes].
+        bytes: usize,
+        /// The samples it has.
+        samples: usize,
+    },
 }
 
 impl std::fmt::Display for SimError {
@@ -105,6 +124,12 @@ impl std::fmt::Display for SimError {
             SimError::Integration { t, error } => write!(f, "integration failed after t = {t} s: {error}"),
             SimError::Estimator { method, t, error } => write!(f, "{method} estimate failed at t = {t} s: {error}"),
             SimError::Model(e) => write!(f, "{e}"),
+            SimError::TooLarge { bytes, samples } => write!(
+                f,
+                "{samples} samples would hold {:.1} GB, over the simulator's {} GiB: shorten the run or lower its rate",
+                *bytes as f64 / 1e9,
+                MEMORY_LIMIT >> 30
+            ),
         }
     }
 }
@@ -172,6 +197,25 @@ pub fn simulate_with<
         })
         .collect();
     let specs = &specs[..];
+    // Memory, decided up front: the samples and estimates always, the
+    // smoother's records only when they fit too.
+    let steps = scenario.steps();
+    let per_sample =
+        core::mem::size_of::<Sample<NQ, NV, NU, NF>>() + specs.len() * core::mem::size_of::<Option<Estimate<NF>>>();
+    let smoother = <G::Kalman as estimator::KalmanSmoother<G, NQ, NV, NU, NF>>::BYTES_PER_SAMPLE;
+    let samples_needed = steps + 1;
+    let base = samples_needed.saturating_mul(per_sample);
+    if base > MEMORY_LIMIT {
+        return Err(SimError::TooLarge { bytes: base, samples: samples_needed });
+    }
+    let smooth_fits = base.saturating_add(samples_needed.saturating_mul(smoother)) <= MEMORY_LIMIT;
+    let mut notes = Vec::new();
+    if !smooth_fits && specs.iter().any(|s| !s.method.is_causal()) {
+        notes.push(format!(
+            "the smoother would hold {:.1} GB more for {samples_needed} samples: skipped (its columns are NaN)",
+            samples_needed as f64 * smoother as f64 / 1e9
+        ));
+    }
     // Sample by sample; the smoother runs over the whole log at the end.
     let mut estimators = specs
         .iter()
@@ -201,12 +245,12 @@ pub fn simulate_with<
         gain[rotor.input] = truth[rotor.thrust_scale];
     }
 
-    let steps = scenario.steps();
     let dt = 1.0 / scenario.control_rate;
     let mut samples = Vec::with_capacity(steps + 1);
     let mut estimates = vec![Vec::with_capacity(steps + 1); specs.len()];
+    let mut resets = vec![0usize; specs.len()];
     let mut y = PlantState::new(scenario.q0, scenario.v0);
-    plant.set_mode_from_state(&y).map_err(SimError::Model)?;
+    plant.start(0.0, &y).map_err(SimError::Model)?;
     let mut u_lagged = None;
     for k in 0..=steps {
         let t = k as f64 * dt;
@@ -231,7 +275,7 @@ pub fn simulate_with<
             }
             None => None,
         };
-        for ((est, spec), column) in estimators.iter_mut().zip(specs).zip(&mut estimates) {
+        for (((est, spec), column), resets) in estimators.iter_mut().zip(specs).zip(&mut estimates).zip(&mut resets) {
             let Some(est) = est else { continue };
             match est.update_with_accelerometer(t, &q_measured, &v_measured, &u_commanded, acc.as_ref()) {
                 Ok(e) => column.push(e.copied()),
@@ -240,6 +284,7 @@ pub fn simulate_with<
                 // initialises it).
                 Err(estimator::Error::FilterDiverged { .. }) => {
                     est.reset();
+                    *resets += 1;
                     column.push(None);
                 }
                 Err(error) => return Err(SimError::Estimator { method: spec.method.name(), t, error }),
@@ -269,7 +314,9 @@ pub fn simulate_with<
         progress(t_next);
     }
     for (spec, column) in specs.iter().zip(&mut estimates) {
-        if !spec.method.is_causal() {
+        if !spec.method.is_causal() && !smooth_fits {
+            *column = vec![None; samples.len()];
+        } else if !spec.method.is_causal() {
             *column = smooth(model, spec, &samples).map_err(|e| SimError::Estimator {
                 method: spec.method.name(),
                 t: samples.get(e.sample).map_or(0.0, |s| s.t),
@@ -281,6 +328,8 @@ pub fn simulate_with<
         samples,
         estimators: specs.to_vec(),
         estimates,
+        resets,
+        notes,
         switches: plant.switches.clone(),
         stats: integrator.stats(),
         elapsed: started.elapsed(),

@@ -66,6 +66,8 @@ pub struct MethodSummary {
     pub rmse: Vec<f64>,
     /// RMSE over the whole run [N].
     pub rmse_total: f64,
+    /// How often the estimator diverged and was reset (the Kalman filter).
+    pub resets: usize,
 }
 
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -81,6 +83,8 @@ pub struct Summary {
     pub phases: Vec<Phase>,
     /// Per method.
     pub methods: Vec<MethodSummary>,
+    /// What the run did that its reader should know (a method skipped).
+    pub notes: Vec<String>,
     /// Simulated seconds per wall-clock second.
     pub real_time_factor: f64,
 }
@@ -112,7 +116,8 @@ pub fn summarize<const NQ: usize, const NV: usize, const NU: usize, const NF: us
         .estimators
         .iter()
         .zip(&run.estimates)
-        .map(|(spec, column)| {
+        .zip(&run.resets)
+        .map(|((spec, column), &resets)| {
             let pairs = || run.samples.iter().zip(column).filter_map(|(s, e)| e.map(|e| (s.t, e.force, s.force)));
             let rmse_over = |keep: &dyn Fn(f64) -> bool| {
                 let (sum, n) = pairs()
@@ -159,6 +164,7 @@ pub fn summarize<const NQ: usize, const NV: usize, const NU: usize, const NF: us
                 steady_error_percent: 100.0 * steady_error / steady_force.norm(),
                 rmse: phases.iter().map(|p| rmse_over(&|t| p.contains(t))).collect(),
                 rmse_total: rmse_over(&|_| true),
+                resets,
             }
         })
         .collect();
@@ -168,6 +174,7 @@ pub fn summarize<const NQ: usize, const NV: usize, const NU: usize, const NF: us
         steady_force: steady_force.iter().copied().collect(),
         phases,
         methods,
+        notes: run.notes.clone(),
         real_time_factor: end / run.elapsed.as_secs_f64(),
     }
 }
@@ -177,6 +184,7 @@ pub fn table(summary: &Summary, axes: &[&str]) -> String {
     use std::fmt::Write;
     let mut s = String::new();
     match summary.first_contact {
+        Some(0.0) => writeln!(s, "first contact: t = 0 s (the run starts in contact)").unwrap(),
         Some(t) => writeln!(s, "first contact: t = {t:.4} s").unwrap(),
         None => writeln!(s, "no contact").unwrap(),
     }
@@ -194,6 +202,13 @@ pub fn table(summary: &Summary, axes: &[&str]) -> String {
             write!(s, " {r:>22.3e}").unwrap();
         }
         writeln!(s, " {:>16.3e}", m.rmse_total).unwrap();
+    }
+    for note in &summary.notes {
+        writeln!(s, "note: {note}").unwrap();
+    }
+    for m in summary.methods.iter().filter(|m| m.resets > 0) {
+        writeln!(s, "{}: diverged and was reset {} time(s) (those samples have no estimate)", m.method, m.resets)
+            .unwrap();
     }
     writeln!(s, "real-time factor: {:.0}x", summary.real_time_factor).unwrap();
     s

@@ -7,7 +7,12 @@ use std::path::Path;
 use estimator::{GeneratedModel, Method, Resolution};
 use sim::params::Overrides;
 
+use flightlog::replay::EstimateWriter;
+
 use crate::args::KalmanArgs;
+
+/// Warnings printed before the rest are only counted.
+const MAX_WARNINGS_SHOWN: usize = 50;
 
 /// What `am estimate` was asked for, beside the model.
 pub struct EstimateArgs<'a> {
@@ -61,29 +66,41 @@ pub fn estimate_model<
     } else {
         Box::new(std::fs::File::open(args.input).map_err(|e| format!("{origin}: cannot open: {e}"))?)
     };
-    let replayed = match flightlog::replay::replay(model, args.method, &settings, io::BufReader::new(reader)) {
-        Ok(replayed) => replayed,
+    // Decided before anything is read: the output never replaces the log.
+    let mut out = flightlog::output::Stream::open(args.out, &[args.input])?;
+    let mut writer =
+        EstimateWriter::new(out.writer(), &G::FORCE_AXES).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let mut warnings = 0usize;
+    let replayed = flightlog::replay::replay_into(
+        model,
+        args.method,
+        &settings,
+        io::BufReader::new(reader),
+        &mut |row| writer.row(row).map_err(io::Error::other),
+        &mut |w| {
+            warnings += 1;
+            if warnings <= MAX_WARNINGS_SHOWN {
+                eprintln!("{origin}: warning: {w}");
+            }
+        },
+    );
+    let rows = match replayed {
+        Ok(rows) => rows,
         Err(problems) => {
             for p in &problems {
                 eprintln!("{origin}: {p}");
             }
+            drop(writer);
+            drop(out);
             return Err(format!("{origin}: {} problem(s); {} was not written", problems.len(), args.out.display()));
         }
     };
-    for w in &replayed.warnings {
-        eprintln!("{origin}: warning: {w}");
+    if warnings > MAX_WARNINGS_SHOWN {
+        eprintln!("{origin}: {} more warning(s) not shown", warnings - MAX_WARNINGS_SHOWN);
     }
-    flightlog::output::publish(args.out, |tmp| {
-        let file = std::fs::File::create(tmp)?;
-        flightlog::replay::write(&replayed.rows, &G::FORCE_AXES, io::BufWriter::new(file)).map_err(io::Error::other)
-    })
-    .map_err(|e: io::Error| format!("{}: {e}", args.out.display()))?;
-    eprintln!(
-        "{}: {} rows, {} estimate, written to {}",
-        origin,
-        replayed.rows.len(),
-        args.method.name(),
-        args.out.display()
-    );
+    writer.flush().map_err(|e| format!("{}: {e}", args.out.display()))?;
+    drop(writer);
+    out.commit().map_err(|e| format!("{}: {e}", args.out.display()))?;
+    eprintln!("{origin}: {rows} rows, {} estimate, written to {}", args.method.name(), args.out.display());
     Ok(true)
 }

@@ -11,6 +11,8 @@
 
 use std::io::{self, BufRead, Write};
 
+use flightlog::lines::Line;
+
 use estimator::nalgebra::{SMatrix, SVector};
 use estimator::{GeneratedModel, Model, Parameters, Workspace};
 use serde_json::{json, Map, Value};
@@ -90,21 +92,28 @@ fn answer<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, c
 }
 
 /// Answers every line of `input`; returns how many lines failed. Blank
-/// lines are skipped (and not answered).
+/// lines are skipped (and not answered). A line that is not UTF-8, or
+/// longer than [`flightlog::lines::MAX_LINE_BYTES`] (skipped without being
+/// held), is answered with its error like any other bad line.
 pub fn run<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
-    input: impl BufRead,
+    mut input: impl BufRead,
     mut output: impl Write,
     mut errors: impl Write,
 ) -> io::Result<usize> {
     let mut ws = Workspace::<G, NQ, NV, NU, NF>::new();
     let mut failed = 0;
-    for (index, line) in input.lines().enumerate() {
-        let line = line?;
-        if line.trim().is_empty() {
+    let mut bytes = Vec::new();
+    for number in 1.. {
+        let limit = flightlog::lines::MAX_LINE_BYTES;
+        let text = match flightlog::lines::next_line(&mut input, &mut bytes, limit)? {
+            Line::End => break,
+            Line::TooLong => Err(format!("longer than {limit} bytes: skipped")),
+            Line::Text => std::str::from_utf8(&bytes).map_err(|e| format!("not UTF-8 text: {e}")),
+        };
+        if text.as_ref().is_ok_and(|t| t.trim().is_empty()) {
             continue;
         }
-        let number = index + 1;
-        match answer(&line, &mut ws) {
+        match text.and_then(|line| answer(line, &mut ws)) {
             Ok(value) => writeln!(output, "{value}")?,
             Err(message) => {
                 failed += 1;

@@ -9,8 +9,10 @@
 //! The smoothed force at a sample uses the samples after it too: no lag at
 //! contact onset. Memory: one NX x NX matrix per sample (29 MB for 10,000
 //! planar4 samples, 98 MB for spatial4), so it allocates, and it is not
-//! meant for the flight path. Where the filter diverges it restarts, and
-//! the backward pass does not smooth across that break.
+//! meant for the flight path; it is reserved up front and refused with
+//! [`Error::TooLarge`] when it cannot be had (never an abort). Where the
+//! filter diverges, or the clock jumps, it restarts, and the backward pass
+//! does not smooth across that break.
 
 use std::vec::Vec;
 
@@ -103,6 +105,12 @@ pub trait KalmanSmoother<
     const NF: usize,
 >: KalmanFilter<G, NQ, NV, NU, NF>
 {
+    /// The memory the smoother holds per sample [bytes]: the sample, the
+    /// gain and prediction it records, the filtered and smoothed states and
+    /// the estimate (the covariance-sized gain dominates: 9.8 kB for
+    /// spatial4, 1.8 kB for planar4).
+    const BYTES_PER_SAMPLE: usize;
+
     /// The offline Rauch-Tung-Striebel smoother over a whole log: the
     /// filter forward, then the smoothed state backward; one estimate per
     /// sample (`None` for the first). It allocates one NX x NX matrix per
@@ -123,6 +131,12 @@ impl<
         const NX: usize,
     > KalmanSmoother<G, NQ, NV, NU, NF> for KalmanEstimator<G, NQ, NV, NU, NF, NX>
 {
+    const BYTES_PER_SAMPLE: usize = core::mem::size_of::<SmootherSample<NQ, NV, NU, NF>>()
+        + core::mem::size_of::<Option<Step<NQ, NV, NF, NX>>>()
+        + core::mem::size_of::<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>>()
+        + core::mem::size_of::<Option<Nominal<NQ, NV, NF>>>()
+        + core::mem::size_of::<Option<Estimate<NF>>>();
+
     fn smooth(
         model: Model<G, NQ, NV, NU, NF>,
         settings: KalmanSettings<NV>,
@@ -148,18 +162,40 @@ fn smooth<
     let mut filter = KalmanEstimator::<G, NQ, NV, NU, NF, NX>::new(model, settings)
         .map_err(|error| SampleError { sample: 0, error })?;
     let n = samples.len();
-    let mut filtered: Vec<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>> = Vec::with_capacity(n);
-    let mut steps: Vec<Option<Step<NQ, NV, NF, NX>>> = Vec::with_capacity(n);
+    // Reserved up front, or refused with the size it needed: never an abort.
+    let too_large = |_| SampleError {
+        sample: n,
+        error: Error::TooLarge {
+            what: "the smoother's memory",
+            bytes: n.saturating_mul(
+                core::mem::size_of::<Option<Step<NQ, NV, NF, NX>>>()
+                    + 2 * core::mem::size_of::<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>>(),
+            ),
+        },
+    };
+    let mut filtered: Vec<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>> = Vec::new();
+    filtered.try_reserve_exact(n).map_err(too_large)?;
+    let mut steps: Vec<Option<Step<NQ, NV, NF, NX>>> = Vec::new();
+    steps.try_reserve_exact(n).map_err(too_large)?;
     for (index, sample) in samples.iter().enumerate() {
         let mut recorder = GainRecorder { step: None };
         let estimate = match filter.step(sample.t, &sample.q, &sample.v, &sample.u, sample.acc.as_ref(), &mut recorder)
         {
             Ok(e) => e.copied(),
-            // A divergence restarts the filter there; the backward pass
-            // does not smooth across the break.
+            // A divergence restarts the filter there, and so does a jump of
+            // the clock (a pause of the log): a new segment starts at this
+            // sample; the backward pass does not smooth across the break.
             Err(Error::FilterDiverged { .. }) => {
                 filter.reset();
                 recorder.step = None;
+                None
+            }
+            Err(Error::TimeJump { .. }) => {
+                filter.reset();
+                recorder.step = None;
+                filter
+                    .step(sample.t, &sample.q, &sample.v, &sample.u, sample.acc.as_ref(), &mut recorder)
+                    .map_err(|error| SampleError { sample: index, error })?;
                 None
             }
             Err(error) => return Err(SampleError { sample: index, error }),
@@ -172,7 +208,9 @@ fn smooth<
     }
 
     // Backward: the last filtered state is already smoothed.
-    let mut smoothed: Vec<Option<Nominal<NQ, NV, NF>>> = filtered.iter().map(|f| f.map(|(x, _)| x)).collect();
+    let mut smoothed: Vec<Option<Nominal<NQ, NV, NF>>> = Vec::new();
+    smoothed.try_reserve_exact(n).map_err(too_large)?;
+    smoothed.extend(filtered.iter().map(|f| f.map(|(x, _)| x)));
     for k in (0..n.saturating_sub(1)).rev() {
         let (Some(xf), Some(next), Some(step)) = (filtered[k].map(|f| f.0), smoothed[k + 1], steps[k + 1].as_ref())
         else {
@@ -182,12 +220,11 @@ fn smooth<
         smoothed[k] = Some(xf.plus::<G, NU, NX>(&(step.gain * d)));
     }
     // The filter's conditioning and resolution, the smoothed force.
-    Ok(filtered
-        .iter()
-        .zip(&smoothed)
-        .map(|(f, s)| match (f, s) {
-            (Some((_, e)), Some(x)) => Some(Estimate { force: x.f, ..*e }),
-            _ => None,
-        })
-        .collect())
+    let mut out = Vec::new();
+    out.try_reserve_exact(n).map_err(too_large)?;
+    out.extend(filtered.iter().zip(&smoothed).map(|(f, s)| match (f, s) {
+        (Some((_, e)), Some(x)) => Some(Estimate { force: x.f, ..*e }),
+        _ => None,
+    }));
+    Ok(out)
 }

@@ -34,7 +34,13 @@ pub enum IntegrationError {
 impl std::fmt::Display for IntegrationError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            IntegrationError::Model(e) => write!(f, "the model rejected a state: {e}"),
+            IntegrationError::Model(estimator::Error::QuaternionNotUnit { norm, .. }) => write!(
+                f,
+                "the integration failed: its state left the unit sphere of attitudes (quaternion norm {norm}), so the \
+                 steps were too large for the dynamics (a run that diverges, or a stiffer model than the integrator's \
+                 tolerances allow); this is the simulation's failure, not a bad input"
+            ),
+            IntegrationError::Model(e) => write!(f, "the model refused a state the integration reached: {e}"),
             IntegrationError::Solver(s) => write!(f, "the ODE solver failed: {s}"),
             IntegrationError::Chattering { t, events } => {
                 write!(f, "contact chattering at t = {t} s: {events} events in one interval")

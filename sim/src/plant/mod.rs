@@ -216,19 +216,24 @@ impl<'a, G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, co
     /// The state with its quaternion renormalised (a spatial model's
     /// attitude drifts off the unit sphere by the integrator's error).
     pub fn normalized(&self, y: &PlantState<NQ, NV>) -> Result<PlantState<NQ, NV>, Error> {
-        Ok(PlantState { q: estimator::manifold::normalize::<G, NQ, NV, NU, NF>(&y.q)?, v: y.v })
+        Ok(PlantState { q: estimator::manifold::normalize::<G, NQ, NV, NU, NF>(&self.on_sphere(&y.q)?)?, v: y.v })
     }
 
     fn ee_position(&self, y: &PlantState<NQ, NV>) -> Result<SVector<f64, NF>, Error> {
         estimator::compute_ee_position(self.model, &mut self.ws.borrow_mut(), &y.q)
     }
 
-    /// Decides the contact mode from the state: a wall is in contact when
-    /// the end effector is inside it, or on it and moving in.
-    pub fn set_mode_from_state(&mut self, y: &PlantState<NQ, NV>) -> Result<(), Error> {
+    /// Decides the contact mode from the state at the start `t0` of a run:
+    /// a wall is in contact when the end effector is inside it, or on it and
+    /// moving in. A contact at the start is recorded as an onset at t0, so
+    /// a run that starts in contact says so.
+    pub fn start(&mut self, t0: f64, y: &PlantState<NQ, NV>) -> Result<(), Error> {
         let (x, xd) = estimator::compute_ee_state(self.model, &mut self.ws.borrow_mut(), &y.q, &y.v)?;
-        for (flag, wall) in self.contact.iter_mut().zip(self.walls) {
+        for (i, (flag, wall)) in self.contact.iter_mut().zip(self.walls).enumerate() {
             *flag = wall.in_contact(&x, &xd);
+            if *flag {
+                self.switches.push((t0, i, true));
+            }
         }
         Ok(())
     }
@@ -302,6 +307,7 @@ impl<'a, G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, co
         t: f64,
         y: &PlantState<NQ, NV>,
     ) -> Result<(PlantState<NQ, NV>, Linearization<NQ, NV>), Error> {
+        let y = &PlantState { q: self.on_sphere(&y.q)?, v: y.v };
         let (mut damping, mut stiffness) = self.constant_terms()?;
         let ws = &mut self.ws.borrow_mut();
         let mut force = self.external_force;
@@ -335,8 +341,30 @@ impl<'a, G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, co
         Ok((PlantState { q: qd, v: vd }, Linearization { mass, damping, stiffness, rate_map }))
     }
 
+    /// The configuration an integration stage evaluates at: as it is while
+    /// its quaternion is within the estimator's tolerance of unit norm (the
+    /// generated code normalises it then), projected back onto the sphere
+    /// when a stage drifted further; refused only when it is far off (the
+    /// integration has failed, see `IntegrationError`).
+    fn on_sphere(&self, q: &SVector<f64, NQ>) -> Result<SVector<f64, NQ>, Error> {
+        let Some(i) = G::QUATERNION else { return Ok(*q) };
+        let norm = q.fixed_rows::<4>(i).norm();
+        if (norm - 1.0).abs() <= estimator::QUATERNION_TOLERANCE {
+            return Ok(*q);
+        }
+        if !(0.5..2.0).contains(&norm) {
+            return Err(Error::QuaternionNotUnit { field: "the integrator's state", norm });
+        }
+        let mut projected = *q;
+        for k in i..i + 4 {
+            projected[k] /= norm;
+        }
+        Ok(projected)
+    }
+
     /// The state's rate at time t in the frozen mode: the right-hand side.
     pub fn rates(&self, t: f64, y: &PlantState<NQ, NV>) -> Result<PlantState<NQ, NV>, Error> {
+        let y = &PlantState { q: self.on_sphere(&y.q)?, v: y.v };
         // Without contact there is no wall force, and no need for the EE state.
         let walls = if self.contact.iter().any(|&c| c) { self.ee_state(y)?.force } else { SVector::zeros() };
         let force = walls + self.external_force;

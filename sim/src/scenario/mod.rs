@@ -17,9 +17,11 @@ pub use file::{
 use crate::control::ControllerSettings;
 use crate::plant::contact::Wall;
 
-/// The longest run a scenario may ask for, in control steps: the log keeps
-/// every sample in memory (about 1 kB each for a spatial model with every
-/// estimator), so 1,000,000 steps (1000 s at 1 kHz) stay near 1 GB.
+/// The longest run a scenario may ask for, in control steps (1000 s at
+/// 1 kHz). The run keeps every sample in memory, within
+/// `simulate::MEMORY_LIMIT` (about 1.1 kB a sample for spatial4 with every
+/// estimator: 1.1 GB at this length; the offline smoother, 9.8 kB more a
+/// sample, is skipped when it would not fit).
 pub const MAX_STEPS: f64 = 1_000_000.0;
 /// A simulated base accelerometer: the specific force at the base's centre
 /// of mass in the body frame, plus a constant bias and white noise.
