@@ -4,6 +4,7 @@
 mod cli_model;
 mod cli_sim;
 mod every_model;
+mod field_input;
 mod kalman;
 mod study;
 mod terms_input;

@@ -208,6 +208,12 @@ impl fmt::Display for Error {
                 Num(norm),
                 crate::QUATERNION_TOLERANCE
             ),
+            Error::Implausible { field: "t", value, bound, limit, .. } => write!(
+                f,
+                "t = {} s is not a physical time: its bound ({limit}) is {} s",
+                Num(value),
+                Num(bound)
+            ),
             Error::Implausible { field, index, value, bound, limit } => write!(
                 f,
                 "{field}[{index}] = {} is not a physical value: its bound ({limit}) is {}",

@@ -45,7 +45,7 @@ const REFRESH: usize = 4;
 
 /// What a sample's time means to an estimator.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum Tick {
+pub enum Tick {
     /// The first sample (or the first after a reset).
     First,
     /// The next sample, dt after the last accepted one.
@@ -55,9 +55,10 @@ pub(crate) enum Tick {
 }
 
 /// The last accepted sample time and the last refused one; see the module
-/// documentation.
+/// documentation. Every estimator keeps one; a reader that screens a log
+/// for an offline pass keeps one to judge times the same way.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(crate) struct Clock {
+pub struct Clock {
     last: Option<f64>,
     refused: Option<f64>,
 }
@@ -66,7 +67,7 @@ impl Clock {
     /// How finite time `t` follows the samples so far, or why it is
     /// refused. Changes nothing: the caller calls [`Clock::accept`] once
     /// the sample is taken, [`Clock::refuse`] with the error returned here.
-    pub(crate) fn judge(&self, t: f64, max_interval: f64) -> Result<Tick, crate::Error> {
+    pub fn judge(&self, t: f64, max_interval: f64) -> Result<Tick, crate::Error> {
         let Some(last) = self.last else { return Ok(Tick::First) };
         let dt = t - last;
         if dt > 0.0 && dt <= max_interval {
@@ -88,7 +89,7 @@ impl Clock {
     /// Remembers a time [`Clock::judge`] refused, when it lies further
     /// than `max_interval` from the last accepted one (a jump or a reset,
     /// not a sample slightly out of order).
-    pub(crate) fn refuse(&mut self, t: f64, max_interval: f64) {
+    pub fn refuse(&mut self, t: f64, max_interval: f64) {
         if let Some(last) = self.last {
             if (t - last).abs() > max_interval {
                 self.refused = Some(t);
@@ -97,12 +98,12 @@ impl Clock {
     }
 
     /// Takes the sample at `t`.
-    pub(crate) fn accept(&mut self, t: f64) {
+    pub fn accept(&mut self, t: f64) {
         *self = Self { last: Some(t), refused: None };
     }
 
     /// Forgets every time.
-    pub(crate) fn clear(&mut self) {
+    pub fn clear(&mut self) {
         *self = Self::default();
     }
 }

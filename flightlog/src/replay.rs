@@ -41,10 +41,24 @@ use crate::csv_log::{CsvLog, LogSample};
 /// At most this many problems are listed before the replay stops.
 pub const MAX_REPORTED: usize = 20;
 
-/// The memory the smoother may hold a log in [bytes]: 4 GiB, a sixth of
-/// this project's 24 GiB machines. About 10 KB per row for spatial4 (its
-/// covariance-sized gain), 2 KB for planar4: 400,000 and 2,000,000 rows.
+/// The memory the smoother may hold a log in by default [bytes]: 4 GiB, a
+/// sixth of this project's 24 GiB machines. About 10 KB per row for
+/// spatial4 (its covariance-sized gain), 2 KB for planar4: 400,000 and
+/// 2,000,000 rows.
 pub const SMOOTHER_MEMORY_LIMIT: usize = 4 << 30;
+
+/// The bounds of one replay.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// The memory the smoother may hold the log in [bytes].
+    pub smoother_memory: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self { smoother_memory: SMOOTHER_MEMORY_LIMIT }
+    }
+}
 
 /// One output row.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -101,6 +115,7 @@ pub fn replay<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
         model,
         method,
         settings,
+        &Limits::default(),
         input,
         &mut |row| {
             out.rows.push(*row);
@@ -127,6 +142,7 @@ pub fn replay_into<
     model: Model<G, NQ, NV, NU, NF>,
     method: Method,
     settings: &EstimatorSettings<NV>,
+    limits: &Limits,
     input: impl Read,
     rows: &mut dyn FnMut(&Row<NF>) -> io::Result<()>,
     warn: &mut dyn FnMut(String),
@@ -154,6 +170,8 @@ pub fn replay_into<
         + <G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::BYTES_PER_SAMPLE;
     // The time of the last row an estimator took (for the restart messages).
     let mut taken_t: Option<f64> = None;
+    // The smoother's rows are judged in time as a causal estimator judges them.
+    let mut clock = estimator::timing::Clock::default();
     while let Some(next) = log.next_sample() {
         let s: LogSample<NQ, NV, NU, NF> = match next {
             Ok(s) => s,
@@ -167,15 +185,15 @@ pub fn replay_into<
         };
         let line = s.line;
         if !method.is_causal() {
-            match smoother_screen(&model, &s, taken_t) {
+            match smoother_screen(&model, &s, &mut clock) {
                 Screen::Take => {
-                    if (held.len() + 1).saturating_mul(per_row) > SMOOTHER_MEMORY_LIMIT {
+                    if (held.len() + 1).saturating_mul(per_row) > limits.smoother_memory {
                         return Err(vec![format!(
                             "line {line}: the smoother holds every row, {per_row} bytes each for {}: {} rows would \
-                             exceed its {} GiB; smooth a shorter stretch of the log, or use --method kalman, which streams",
+                             exceed its {:.3} GB; smooth a shorter stretch of the log, or use --method kalman, which streams",
                             G::NAME,
                             held.len() + 1,
-                            SMOOTHER_MEMORY_LIMIT >> 30
+                            limits.smoother_memory as f64 / 1e9
                         )]);
                     }
                     if held.try_reserve(1).is_err() {
@@ -286,16 +304,8 @@ fn smoother_screen<
 >(
     model: &Model<G, NQ, NV, NU, NF>,
     s: &LogSample<NQ, NV, NU, NF>,
-    taken_t: Option<f64>,
+    clock: &mut estimator::timing::Clock,
 ) -> Screen {
-    if let Some(previous) = taken_t {
-        if s.t <= previous {
-            return Screen::Problem(format!(
-                "t = {} s does not follow t = {previous} s (time must increase strictly)",
-                s.t
-            ));
-        }
-    }
     let checked = estimator::check_sample(model, s.t, &s.q, &s.v, &s.u).and_then(|()| match &s.acc {
         Some(a) => {
             let bound = model.plausibility().max_acceleration;
@@ -308,9 +318,23 @@ fn smoother_screen<
         }
         None => Ok(()),
     });
+    let max_interval = model.plausibility().max_interval;
+    let checked = checked.and_then(|()| match clock.judge(s.t, max_interval) {
+        Ok(_) => Ok(()),
+        Err(e) => {
+            clock.refuse(s.t, max_interval);
+            Err(e)
+        }
+    });
     match checked {
-        Ok(()) => Screen::Take,
-        Err(e @ Error::Implausible { .. }) => Screen::Warn(e.to_string()),
+        Ok(()) => {
+            clock.accept(s.t);
+            Screen::Take
+        }
+        Err(e @ (Error::Implausible { .. } | Error::TimeJump { .. })) => Screen::Warn(e.to_string()),
+        Err(Error::TimeNotIncreasing { previous, current }) => {
+            Screen::Problem(format!("t = {current} s does not follow t = {previous} s (time must increase strictly)"))
+        }
         Err(e @ Error::QuaternionNotUnit { .. }) => {
             let names = &G::COORDINATES[G::QUATERNION.unwrap_or(0)..][..4];
             Screen::Problem(format!("columns {}: {e}", names.join(", ")))
@@ -401,4 +425,87 @@ pub fn write<const NF: usize>(rows: &[Row<NF>], axes: &[&str; NF], out: impl Wri
     }
     w.flush()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use estimator::planar4::{Model, Planar4};
+
+    fn hover(rows: usize) -> String {
+        let cols = "t,x,y,theta,q1,q2,q3,q4,xd,yd,thetad,q1d,q2d,q3d,q4d,u1,u2,tau_t1,tau_t2";
+        let mut s = format!("{cols}\n");
+        for k in 0..rows {
+            s.push_str(&format!("{},0,0,0,0,0,0,0,0,0,0,0,0,0,0,2.65,2.65,0,0\n", k as f64 * 1e-3));
+        }
+        s
+    }
+
+    /// Fails on: a smoother that allocates a long log whole before saying
+    /// it does not fit (10 M rows aborted the process), a limit that does
+    /// not name the size.
+    #[test]
+    fn the_smoother_stops_at_its_memory_limit_with_the_size() {
+        let log = hover(1000);
+        let run = |bytes| {
+            replay_into::<Planar4, 7, 7, 4, 2>(
+                Model::with_defaults(),
+                Method::Smoother,
+                &EstimatorSettings::default(),
+                &Limits { smoother_memory: bytes },
+                log.as_bytes(),
+                &mut |_| Ok(()),
+                &mut |_| {},
+            )
+        };
+        assert_eq!(run(SMOOTHER_MEMORY_LIMIT), Ok(1000));
+        let err = run(100_000).unwrap_err();
+        assert_eq!(err.len(), 1);
+        assert!(
+            err[0].contains("rows would exceed its 0.000 GB") && err[0].contains("bytes each for planar4"),
+            "{err:?}"
+        );
+    }
+
+    /// Fails on: a causal replay that holds its rows (it must hand each on
+    /// as it is read, a few lines behind the reader at most, so memory does
+    /// not grow with the log).
+    #[test]
+    fn a_causal_method_hands_each_row_on_as_it_is_read() {
+        use std::cell::Cell;
+        /// Serves the log one line per read, noting how far it has served.
+        struct OneLine<'a> {
+            lines: std::str::Lines<'a>,
+            served: &'a Cell<usize>,
+        }
+        impl Read for OneLine<'_> {
+            fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+                let Some(line) = self.lines.next() else { return Ok(0) };
+                self.served.set(self.served.get() + 1);
+                let bytes = format!("{line}\n").into_bytes();
+                buf[..bytes.len()].copy_from_slice(&bytes);
+                Ok(bytes.len())
+            }
+        }
+        let log = hover(5000);
+        let served = Cell::new(0);
+        let (mut handed, mut most_behind) = (0usize, 0usize);
+        replay_into::<Planar4, 7, 7, 4, 2>(
+            Model::with_defaults(),
+            Method::Momentum,
+            &EstimatorSettings::default(),
+            &Limits::default(),
+            OneLine { lines: log.lines(), served: &served },
+            &mut |_| {
+                handed += 1;
+                // Lines served beyond the header and the rows handed on.
+                most_behind = most_behind.max(served.get() - 1 - handed);
+                Ok(())
+            },
+            &mut |_| {},
+        )
+        .unwrap();
+        assert_eq!(handed, 5000);
+        assert!(most_behind <= 2, "the replay ran {most_behind} rows ahead of its output");
+    }
 }

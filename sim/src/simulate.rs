@@ -336,6 +336,32 @@ pub fn simulate_with<
     })
 }
 
+/// Whether a run of `steps` control steps with `estimators` estimators
+/// fits `limit` bytes: `Err(TooLarge)` when its samples and estimates do
+/// not, `Ok(false)` when they do but the offline smoother's records would
+/// not (the run then skips it), `Ok(true)` when everything fits.
+pub fn memory_plan<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    steps: usize,
+    estimators: usize,
+    limit: usize,
+) -> Result<bool, SimError> {
+    let samples = steps.saturating_add(1);
+    let per_sample =
+        core::mem::size_of::<Sample<NQ, NV, NU, NF>>() + estimators * core::mem::size_of::<Option<Estimate<NF>>>();
+    let smoother = <G::Kalman as estimator::KalmanSmoother<G, NQ, NV, NU, NF>>::BYTES_PER_SAMPLE;
+    let base = samples.saturating_mul(per_sample);
+    if base > limit {
+        return Err(SimError::TooLarge { bytes: base, samples });
+    }
+    Ok(base.saturating_add(samples.saturating_mul(smoother)) <= limit)
+}
+
 /// The accelerometer noise the filter assumes at least [m/s^2]: an ideal
 /// (noise-free) simulated accelerometer still has the integration's error.
 const MIN_ACCELEROMETER_SIGMA: f64 = 1e-4;

@@ -75,6 +75,7 @@ pub fn estimate_model<
         model,
         args.method,
         &settings,
+        &flightlog::replay::Limits::default(),
         io::BufReader::new(reader),
         &mut |row| writer.row(row).map_err(io::Error::other),
         &mut |w| {
