@@ -162,12 +162,13 @@ pub fn replay_into<
     let quaternion_columns = || G::COORDINATES[G::QUATERNION.unwrap_or(0)..][..4].join(", ");
     let mut problems = Vec::new();
     let mut count = 0usize;
-    // The smoother's log, held whole, and the rows it leaves out.
-    let mut held: Vec<(u64, SmootherSample<NQ, NV, NU, NF>)> = Vec::new();
+    // The smoother's log, held whole (each row's line beside it), and the
+    // rows it leaves out.
+    let mut held: Vec<SmootherSample<NQ, NV, NU, NF>> = Vec::new();
+    let mut held_lines: Vec<u64> = Vec::new();
     let mut left_out: Vec<(usize, f64)> = Vec::new();
     // The row as read (its line too) and what the smoother holds of it.
-    let per_row = core::mem::size_of::<(u64, SmootherSample<NQ, NV, NU, NF>)>()
-        + <G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::BYTES_PER_SAMPLE;
+    let per_row = core::mem::size_of::<u64>() + <G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::BYTES_PER_SAMPLE;
     // The time of the last row an estimator took (for the restart messages).
     let mut taken_t: Option<f64> = None;
     // The smoother's rows are judged in time as a causal estimator judges them.
@@ -196,13 +197,14 @@ pub fn replay_into<
                             limits.smoother_memory as f64 / 1e9
                         )]);
                     }
-                    if held.try_reserve(1).is_err() {
+                    if held.try_reserve(1).is_err() || held_lines.try_reserve(1).is_err() {
                         return Err(vec![format!(
                             "line {line}: out of memory holding {} rows for the smoother",
                             held.len()
                         )]);
                     }
-                    held.push((line, SmootherSample { t: s.t, q: s.q, v: s.v, u: s.u, acc: s.acc }));
+                    held.push(SmootherSample { t: s.t, q: s.q, v: s.v, u: s.u, acc: s.acc });
+                    held_lines.push(line);
                     taken_t = Some(s.t);
                 }
                 Screen::Warn(w) => {
@@ -275,7 +277,7 @@ pub fn replay_into<
         return Err(problems);
     }
     if !method.is_causal() {
-        smooth_rows(model, &settings, &held, &left_out, count, rows)?;
+        smooth_rows(model, &settings, &held, &held_lines, &left_out, count, rows)?;
     }
     Ok(count)
 }
@@ -357,14 +359,14 @@ fn smooth_rows<
 >(
     model: Model<G, NQ, NV, NU, NF>,
     settings: &EstimatorSettings<NV>,
-    held: &[(u64, SmootherSample<NQ, NV, NU, NF>)],
+    held: &[SmootherSample<NQ, NV, NU, NF>],
+    lines: &[u64],
     left_out: &[(usize, f64)],
     count: usize,
     rows: &mut dyn FnMut(&Row<NF>) -> io::Result<()>,
 ) -> Result<(), Vec<String>> {
-    let samples: Vec<SmootherSample<NQ, NV, NU, NF>> = held.iter().map(|(_, s)| *s).collect();
-    let estimates = G::Kalman::smooth(model, settings.kalman.settings::<G, NQ, NU, NF>(), &samples).map_err(|e| {
-        let line = held.get(e.sample).map_or(0, |(line, _)| *line);
+    let estimates = G::Kalman::smooth(model, settings.kalman.settings::<G, NQ, NU, NF>(), held).map_err(|e| {
+        let line = lines.get(e.sample).copied().unwrap_or(0);
         vec![format!("line {line}: smoother: {}", e.error)]
     })?;
     let (mut next_held, mut skipped) = (0usize, left_out.iter().peekable());
@@ -376,8 +378,7 @@ fn smooth_rows<
             rows(&Row::empty(t)).map_err(write)?;
             continue;
         }
-        let (_, s) = held[next_held];
-        rows(&Row::of(s.t, estimates[next_held].as_ref())).map_err(write)?;
+        rows(&Row::of(held[next_held].t, estimates[next_held].as_ref())).map_err(write)?;
         next_held += 1;
     }
     Ok(())
