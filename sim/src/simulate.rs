@@ -81,8 +81,10 @@ impl<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> Run<NQ,
 /// The memory a run may hold [bytes]: 4 GiB, a sixth of this project's
 /// 24 GiB machines. A run keeps every sample and every estimate (about
 /// 1.1 kB per sample for spatial4 with every method, 0.7 kB for planar4)
-/// and the offline smoother its records (9.8 and 1.8 kB more): a 1000 s
-/// spatial4 run at 1 kHz fits without the smoother, which it then skips.
+/// and the offline smoother its records (11.1 and 2.6 kB more): a 1000 s
+/// spatial4 run at 1 kHz fits without the smoother, which it then skips
+/// (measured 2026-12-18: `am sim` of wall3d for 1000 s peaked at 1.7 GB
+/// with its log and figures, against 11.9 GB before).
 pub const MEMORY_LIMIT: usize = 4 << 30;
 
 #[derive(Debug)]

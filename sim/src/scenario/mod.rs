@@ -20,8 +20,9 @@ use crate::plant::contact::Wall;
 /// The longest run a scenario may ask for, in control steps (1000 s at
 /// 1 kHz). The run keeps every sample in memory, within
 /// `simulate::MEMORY_LIMIT` (about 1.1 kB a sample for spatial4 with every
-/// estimator: 1.1 GB at this length; the offline smoother, 9.8 kB more a
-/// sample, is skipped when it would not fit).
+/// estimator: 1.1 GB at this length, 1.7 GB peak for `am sim` with its log
+/// and figures; the offline smoother, 11.1 kB more a sample, is skipped
+/// when it would not fit).
 pub const MAX_STEPS: f64 = 1_000_000.0;
 /// A simulated base accelerometer: the specific force at the base's centre
 /// of mass in the body frame, plus a constant bias and white noise.
