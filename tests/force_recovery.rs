@@ -15,6 +15,12 @@
 //! Newton's method on the base attitude, the arm angles and the rotor
 //! thrusts.
 //!
+//! A position-controlled joint (servo3's pitch servo) carries an unknown
+//! servo torque on its row: the draws add a random one there, and every
+//! estimate must still return f exactly, which fails if a servo's row
+//! entered any of them. A model with no joint row of known torque (the
+//! rigid tool) must refuse the arm-only estimate.
+//!
 //! A sign error in J_EE^T f, a pseudo-inverse of the wrong matrix or an
 //! input matrix that disagrees with the dynamics fails these. Both the
 //! injection and the estimate use the generated code; `oracle.rs` repeats
@@ -40,6 +46,41 @@ fn force<const NF: usize>(range: f64) -> impl proptest::strategy::Strategy<Value
     rates::<NF>(range)
 }
 
+/// Largest sampled servo torque [N m].
+const SERVO_TORQUE_RANGE: f64 = 1.0;
+
+/// v' of the forward dynamics with J_EE^T f and the servo torques `servo`
+/// (one per speed; only a position-controlled joint's entry is used) acting.
+fn accelerations<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+    q: &SVector<f64, NQ>,
+    v: &SVector<f64, NV>,
+    u: &SVector<f64, NU>,
+    f: &SVector<f64, NF>,
+    servo: &SVector<f64, NV>,
+) -> SVector<f64, NV> {
+    let mut ws = Workspace::new();
+    let fd = estimator::compute_forward_dynamics_with_mass(model, &mut ws, q, v, u, f).unwrap();
+    let torque = SVector::<f64, NV>::from_fn(|i, _| if G::ESTIMATE_ROWS[i] { 0.0 } else { servo[i] });
+    fd.vd + fd.mass.cholesky().unwrap().solve(&torque)
+}
+
+fn has_arm_rows<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>() -> bool {
+    G::ESTIMATE_ROWS[G::BASE_VELOCITIES..].iter().any(|&row| row)
+}
+
 fn dynamic_estimate_recovers_an_injected_force<
     G: GeneratedModel<NQ, NV, NU, NF>,
     const NQ: usize,
@@ -53,11 +94,12 @@ fn dynamic_estimate_recovers_an_injected_force<
         rates::<NV>(RATE_RANGE),
         inputs::<G, NQ, NV, NU, NF>(),
         force::<NF>(FORCE_RANGE),
+        rates::<NV>(SERVO_TORQUE_RANGE),
     );
     runner(512)
-        .run(&strategy, |(q, v, u, f)| {
+        .run(&strategy, |(q, v, u, f, servo)| {
             let mut ws = Workspace::new();
-            let (_, vd) = estimator::compute_forward_dynamics(&model, &mut ws, &q, &v, &u, &f).unwrap();
+            let vd = accelerations(&model, &q, &v, &u, &f, &servo);
             let e = estimator::dynamic_estimate(&model, &mut ws, &q, &v, &vd, &u).unwrap();
             proptest::prop_assert_eq!(e.rank, NF);
             let err = max_abs((e.force - f).as_slice());
@@ -86,17 +128,25 @@ fn arm_only_and_weighted_estimates_recover_an_injected_force<
         inputs::<G, NQ, NV, NU, NF>(),
         force::<NF>(FORCE_RANGE),
         rates::<NV>(1.0),
+        rates::<NV>(SERVO_TORQUE_RANGE),
     );
     const CASES: u32 = 256;
     let (resolved, ran) = (Cell::new(0u32), Cell::new(0u32));
+    let arm = has_arm_rows::<G, NQ, NV, NU, NF>();
     runner(CASES)
-        .run(&strategy, |(q, v, u, f, w)| {
+        .run(&strategy, |(q, v, u, f, w, servo)| {
             ran.set(ran.get() + 1);
             let mut ws = Workspace::new();
-            let (_, vd) = estimator::compute_forward_dynamics(&model, &mut ws, &q, &v, &u, &f).unwrap();
+            let vd = accelerations(&model, &q, &v, &u, &f, &servo);
             let scale = max_abs(f.as_slice()).max(1.0);
-            let e = estimator::arm_only_estimate(&model, &mut ws, &q, &v, &vd, &u).unwrap();
-            if e.resolved() {
+            let arm_only = estimator::arm_only_estimate(&model, &mut ws, &q, &v, &vd, &u);
+            if !arm {
+                proptest::prop_assert!(
+                    matches!(arm_only, Err(estimator::Error::MethodUnavailable { .. })),
+                    "{arm_only:?}"
+                );
+            }
+            if let Some(e) = arm_only.ok().filter(|e| e.resolved()) {
                 resolved.set(resolved.get() + 1);
                 let err = max_abs((e.force - f).as_slice());
                 // The arm rows' conditioning amplifies rounding by 1 / sigma_min.
@@ -114,7 +164,7 @@ fn arm_only_and_weighted_estimates_recover_an_injected_force<
         .unwrap();
     let fraction = f64::from(resolved.get()) / f64::from(ran.get());
     assert!(
-        fraction >= ARM_ONLY_MIN_FRACTION,
+        !arm || fraction >= ARM_ONLY_MIN_FRACTION,
         "{}: the arm-only estimate resolved the force in only {} of {} draws",
         G::NAME,
         resolved.get(),

@@ -28,10 +28,7 @@ fn flight<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, c
     model: &Model<G, NQ, NV, NU, NF>,
     f: SVector<f64, NF>,
 ) -> Vec<(f64, SVector<f64, NQ>, SVector<f64, NV>, SVector<f64, NU>, SVector<f64, NF>)> {
-    let mut q0 = SVector::<f64, NQ>::zeros();
-    if let Some(i) = G::QUATERNION {
-        q0[i] = 1.0;
-    }
+    let q0 = sim::estimators::rest_configuration(model);
     let mut ws = Workspace::new();
     let g = estimator::compute_generalized_gravity(model, &mut ws, &q0).unwrap();
     let a = estimator::compute_input_matrix(model, &mut ws, &q0).unwrap();

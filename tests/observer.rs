@@ -61,7 +61,8 @@ fn flight<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, c
     rate: f64,
 ) -> (f64, f64) {
     let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
-    let level = sim::estimators::zero_configuration::<G, NQ, NV, NU, NF>();
+    // Joints at rest (a servo at its command), so that only the flight moves the arm.
+    let level = sim::estimators::rest_configuration(&model);
     let mut ws = Workspace::new();
     // Thrust a little off hover and the tendons pulling: the base drifts,
     // tilts and the arm swings, so every term of beta is exercised.

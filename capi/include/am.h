@@ -341,6 +341,92 @@ am_status am_planar4_estimator_init(void *storage, size_t size, am_method method
                                     double bandwidth_hz, am_planar4_estimator **out);
 
 /* ---------------------------------------------------------------------------
+ * Model servo3: Quadrotor with a pitch servo and two tendon-driven universal joints of tapered moment arms (test model).
+ * q  (12): x, y, z, qw, qx, qy, qz, q1, a2, b2, a3, b3
+ * v  (11): vx, vy, vz, wx, wy, wz, q1d, a2d, b2d, a3d, b3d
+ * u  (8): thrusts u1, u2, u3, u4 [N]; tensions tau_t1, tau_t2, tau_t3, tau_t4 [N, >= 0]
+ * force (3): fx, fy, fz [N], world frame
+ * parameters (69): see am_servo3_parameter_name; defaults from the geometry file
+ * ------------------------------------------------------------------------- */
+#define AM_SERVO3_NQ 12
+#define AM_SERVO3_NV 11
+#define AM_SERVO3_NU 8
+#define AM_SERVO3_NF 3
+#define AM_SERVO3_NP 69
+/* Static storage for am_servo3_estimator_init: bytes (at least am_servo3_estimator_size()) and
+ * alignment (at least am_servo3_estimator_align()), e.g.
+ * static _Alignas(AM_SERVO3_ESTIMATOR_ALIGN) unsigned char storage[AM_SERVO3_ESTIMATOR_SIZE]; */
+#define AM_SERVO3_ESTIMATOR_SIZE 17152
+#define AM_SERVO3_ESTIMATOR_ALIGN 16
+
+/* An estimator of model servo3; opaque. */
+typedef struct am_servo3_estimator am_servo3_estimator;
+
+/* The name of parameter i (0 <= i < AM_SERVO3_NP), a static string; NULL past the end. */
+const char *am_servo3_parameter_name(size_t i);
+
+/* The log-column name of coordinate i (0 <= i < AM_SERVO3_NQ); NULL past the end. */
+const char *am_servo3_coordinate_name(size_t i);
+
+/* The log-column name of speed i (0 <= i < AM_SERVO3_NV); NULL past the end. */
+const char *am_servo3_velocity_name(size_t i);
+
+/* The log-column name of input i (0 <= i < AM_SERVO3_NU); NULL past the end. */
+const char *am_servo3_input_name(size_t i);
+
+/* Writes the geometry file's AM_SERVO3_NP parameters into p.
+ * AM_INVALID_ARGUMENT if p is NULL or len < AM_SERVO3_NP. */
+am_status am_servo3_default_parameters(double *p, size_t len);
+
+/* Creates an estimator on the heap in *out; release it with am_servo3_estimator_free.
+ * parameters: AM_SERVO3_NP values (copied), or NULL for the defaults.
+ * bandwidth_hz: corner frequency [Hz] of AM_METHOD_DYNAMIC_FILTERED and AM_METHOD_MOMENTUM,
+ * finite and > 0 (ignored by the other methods).
+ * AM_INVALID_ARGUMENT: out NULL, unknown method, bad bandwidth; AM_INVALID_PARAMETERS:
+ * parameters the model refuses. On error *out is untouched. */
+am_status am_servo3_estimator_new(am_method method, const double *parameters, double bandwidth_hz,
+                                  am_servo3_estimator **out);
+
+/* Releases an estimator made by am_servo3_estimator_new. NULL is a no-op, and so is a
+ * handle made by am_servo3_estimator_init (its storage is the caller's) or one that is not
+ * a live estimator. After it, every call with the handle returns AM_INVALID_ARGUMENT as
+ * long as its memory has not been reused. */
+void am_servo3_estimator_free(am_servo3_estimator *e);
+
+/* Forgets every sample: the next update starts afresh.
+ * AM_INVALID_ARGUMENT for NULL or a handle that is not a live estimator of this model. */
+am_status am_servo3_estimator_reset(am_servo3_estimator *e);
+
+/* Replaces the parameters (AM_SERVO3_NP values, copied, validated) and keeps the state:
+ * a payload change does not reset the observer. AM_INVALID_ARGUMENT for NULL,
+ * AM_INVALID_PARAMETERS (and nothing changes) for values the model refuses. */
+am_status am_servo3_estimator_set_parameters(am_servo3_estimator *e, const double *parameters);
+
+/* Feeds one sample: time t [s] (strictly increasing), q (AM_SERVO3_NQ), v (AM_SERVO3_NV),
+ * and u (AM_SERVO3_NU), the input applied from t until the next sample (zero-order hold).
+ * On an estimate: force (AM_SERVO3_NF) [N], *sigma_min (smallest singular value of J_EE^T;
+ * sigma_min may be NULL) and *has_estimate = 1. While the method has no estimate yet
+ * (the dynamic methods' first sample, after a gap in the times) *has_estimate = 0 and
+ * force and *sigma_min are left untouched. q, v, u, force, has_estimate must not be NULL.
+ * Allocates nothing. On error the estimator is unchanged. */
+am_status am_servo3_estimator_update(am_servo3_estimator *e, double t, const double *q, const double *v,
+                                     const double *u, double *force, double *sigma_min, int *has_estimate);
+
+/* For targets without a heap: the bytes of an estimator's storage (at most
+ * AM_SERVO3_ESTIMATOR_SIZE, which static storage can be declared with). */
+size_t am_servo3_estimator_size(void);
+
+/* The alignment an estimator's storage needs (at most AM_SERVO3_ESTIMATOR_ALIGN). */
+size_t am_servo3_estimator_align(void);
+
+/* Builds an estimator in caller storage (at least am_servo3_estimator_size() bytes, aligned
+ * to am_servo3_estimator_align()) and points *out at it; arguments as for _new. The storage
+ * must outlive every use of *out; there is no free (the estimator holds no heap memory).
+ * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage. */
+am_status am_servo3_estimator_init(void *storage, size_t size, am_method method, const double *parameters,
+                                   double bandwidth_hz, am_servo3_estimator **out);
+
+/* ---------------------------------------------------------------------------
  * Model spatial4: Quadrotor with a 4-link arm on universal joints and four tendons (paper, eq. 1).
  * q  (15): x, y, z, qw, qx, qy, qz, a1, b1, a2, b2, a3, b3, a4, b4
  * v  (14): vx, vy, vz, wx, wy, wz, a1d, b1d, a2d, b2d, a3d, b3d, a4d, b4d
@@ -425,6 +511,92 @@ size_t am_spatial4_estimator_align(void);
  * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage. */
 am_status am_spatial4_estimator_init(void *storage, size_t size, am_method method, const double *parameters,
                                      double bandwidth_hz, am_spatial4_estimator **out);
+
+/* ---------------------------------------------------------------------------
+ * Model tool: Quadrotor with a rigid tool: no arm, the tip fixed ahead of and below the frame.
+ * q  (7): x, y, z, qw, qx, qy, qz
+ * v  (6): vx, vy, vz, wx, wy, wz
+ * u  (4): thrusts m1, m2, m3, m4 [N]; tensions  [N, >= 0]
+ * force (3): fx, fy, fz [N], world frame
+ * parameters (29): see am_tool_parameter_name; defaults from the geometry file
+ * ------------------------------------------------------------------------- */
+#define AM_TOOL_NQ 7
+#define AM_TOOL_NV 6
+#define AM_TOOL_NU 4
+#define AM_TOOL_NF 3
+#define AM_TOOL_NP 29
+/* Static storage for am_tool_estimator_init: bytes (at least am_tool_estimator_size()) and
+ * alignment (at least am_tool_estimator_align()), e.g.
+ * static _Alignas(AM_TOOL_ESTIMATOR_ALIGN) unsigned char storage[AM_TOOL_ESTIMATOR_SIZE]; */
+#define AM_TOOL_ESTIMATOR_SIZE 6528
+#define AM_TOOL_ESTIMATOR_ALIGN 16
+
+/* An estimator of model tool; opaque. */
+typedef struct am_tool_estimator am_tool_estimator;
+
+/* The name of parameter i (0 <= i < AM_TOOL_NP), a static string; NULL past the end. */
+const char *am_tool_parameter_name(size_t i);
+
+/* The log-column name of coordinate i (0 <= i < AM_TOOL_NQ); NULL past the end. */
+const char *am_tool_coordinate_name(size_t i);
+
+/* The log-column name of speed i (0 <= i < AM_TOOL_NV); NULL past the end. */
+const char *am_tool_velocity_name(size_t i);
+
+/* The log-column name of input i (0 <= i < AM_TOOL_NU); NULL past the end. */
+const char *am_tool_input_name(size_t i);
+
+/* Writes the geometry file's AM_TOOL_NP parameters into p.
+ * AM_INVALID_ARGUMENT if p is NULL or len < AM_TOOL_NP. */
+am_status am_tool_default_parameters(double *p, size_t len);
+
+/* Creates an estimator on the heap in *out; release it with am_tool_estimator_free.
+ * parameters: AM_TOOL_NP values (copied), or NULL for the defaults.
+ * bandwidth_hz: corner frequency [Hz] of AM_METHOD_DYNAMIC_FILTERED and AM_METHOD_MOMENTUM,
+ * finite and > 0 (ignored by the other methods).
+ * AM_INVALID_ARGUMENT: out NULL, unknown method, bad bandwidth; AM_INVALID_PARAMETERS:
+ * parameters the model refuses. On error *out is untouched. */
+am_status am_tool_estimator_new(am_method method, const double *parameters, double bandwidth_hz,
+                                am_tool_estimator **out);
+
+/* Releases an estimator made by am_tool_estimator_new. NULL is a no-op, and so is a
+ * handle made by am_tool_estimator_init (its storage is the caller's) or one that is not
+ * a live estimator. After it, every call with the handle returns AM_INVALID_ARGUMENT as
+ * long as its memory has not been reused. */
+void am_tool_estimator_free(am_tool_estimator *e);
+
+/* Forgets every sample: the next update starts afresh.
+ * AM_INVALID_ARGUMENT for NULL or a handle that is not a live estimator of this model. */
+am_status am_tool_estimator_reset(am_tool_estimator *e);
+
+/* Replaces the parameters (AM_TOOL_NP values, copied, validated) and keeps the state:
+ * a payload change does not reset the observer. AM_INVALID_ARGUMENT for NULL,
+ * AM_INVALID_PARAMETERS (and nothing changes) for values the model refuses. */
+am_status am_tool_estimator_set_parameters(am_tool_estimator *e, const double *parameters);
+
+/* Feeds one sample: time t [s] (strictly increasing), q (AM_TOOL_NQ), v (AM_TOOL_NV),
+ * and u (AM_TOOL_NU), the input applied from t until the next sample (zero-order hold).
+ * On an estimate: force (AM_TOOL_NF) [N], *sigma_min (smallest singular value of J_EE^T;
+ * sigma_min may be NULL) and *has_estimate = 1. While the method has no estimate yet
+ * (the dynamic methods' first sample, after a gap in the times) *has_estimate = 0 and
+ * force and *sigma_min are left untouched. q, v, u, force, has_estimate must not be NULL.
+ * Allocates nothing. On error the estimator is unchanged. */
+am_status am_tool_estimator_update(am_tool_estimator *e, double t, const double *q, const double *v,
+                                   const double *u, double *force, double *sigma_min, int *has_estimate);
+
+/* For targets without a heap: the bytes of an estimator's storage (at most
+ * AM_TOOL_ESTIMATOR_SIZE, which static storage can be declared with). */
+size_t am_tool_estimator_size(void);
+
+/* The alignment an estimator's storage needs (at most AM_TOOL_ESTIMATOR_ALIGN). */
+size_t am_tool_estimator_align(void);
+
+/* Builds an estimator in caller storage (at least am_tool_estimator_size() bytes, aligned
+ * to am_tool_estimator_align()) and points *out at it; arguments as for _new. The storage
+ * must outlive every use of *out; there is no free (the estimator holds no heap memory).
+ * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage. */
+am_status am_tool_estimator_init(void *storage, size_t size, am_method method, const double *parameters,
+                                 double bandwidth_hz, am_tool_estimator **out);
 
 #ifdef __cplusplus
 } /* extern "C" */

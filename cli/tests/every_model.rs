@@ -10,7 +10,8 @@
 //! pairs a row's input with the wrong interval (the filter would differ
 //! from the simulator's in the last bits or more), a method that cannot
 //! be built for a model (planar2's and hexa3's partial tendons, hexa3's
-//! six tilted rotors).
+//! six tilted rotors, servo3's servo row, the rigid tool's missing arm), a
+//! method a model cannot support that is not refused with its reason.
 
 use estimator::Method;
 use estimator::{GeneratedModel, InputKind};
@@ -80,7 +81,15 @@ fn replays_its_own_log<
     let log = format!("{}\n{body}", header.join(","));
 
     // Each method with the settings the simulator gave it.
+    let arm_rows = G::ESTIMATE_ROWS[G::BASE_VELOCITIES..].iter().any(|&row| row);
     for (m, spec) in run.estimators.iter().enumerate() {
+        if spec.method == Method::ArmOnly && !arm_rows {
+            // A rigid tool or an arm of servos: refused by both, with a reason.
+            let error = flightlog::replay::replay(sc.model, spec.method, &spec.settings, log.as_bytes()).unwrap_err();
+            assert!(format!("{error:?}").contains("not available"), "{}: {error:?}", G::NAME);
+            assert!(run.notes.iter().any(|n| n.contains("arm-only")), "{}: {:?}", G::NAME, run.notes);
+            continue;
+        }
         let replayed = flightlog::replay::replay(sc.model, spec.method, &spec.settings, log.as_bytes())
             .unwrap_or_else(|e| panic!("{} {}: {e:?}", G::NAME, spec.method.name()));
         assert_eq!(replayed.rows.len(), run.samples.len(), "{} {}", G::NAME, spec.method.name());

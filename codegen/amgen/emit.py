@@ -93,7 +93,8 @@ def _structure(geom: geometry.Geometry, layout: parameters.Layout, mech: kinemat
         axes = []
         for k, axis in enumerate(link.joint.axes):
             axes.append({"axis": list(axis), "coordinate": coordinate, "velocity": velocity,
-                         "stiffness": lay["stiffness"][k], "damping": lay["damping"][k], "rest": lay["rest"][k]})
+                         "stiffness": lay["stiffness"][k], "damping": lay["damping"][k], "rest": lay["rest"][k],
+                         "actuation": link.joint.actuation})
             coordinate += 1
             velocity += 1
         links.append({"mass": lay["mass"], "length": lay["length"], "com": lay["com"],
@@ -101,7 +102,7 @@ def _structure(geom: geometry.Geometry, layout: parameters.Layout, mech: kinemat
     rotors = [{"input": i, "position": lay["position"], "axis": list(r.axis), "reaction": lay["reaction"],
                "spin": r.spin, "thrust_scale": lay["thrust_scale"]}
               for i, (r, lay) in enumerate(zip(geom.rotors, layout.rotors))]
-    tendons = [{"input": len(geom.rotors) + i, "angle_degrees": round(math.degrees(t.angle), 12), "offset": lay["offset"],
+    tendons = [{"input": len(geom.rotors) + i, "angle_degrees": round(math.degrees(t.angle), 12), "offsets": lay["offsets"],
                 "joints": list(t.joints)}
                for i, (t, lay) in enumerate(zip(geom.tendons, layout.tendons))]
     return {
@@ -167,6 +168,7 @@ def emit_model(geometry_path: Path) -> Emitted:
         },
         "coordinates": mech.coordinates,
         "velocities": mech.velocities,
+        "estimate_rows": mech.estimate_rows,
         "quaternion": mech.quaternion,
         "inputs": _inputs(geom),
         "force_axes": mech.force_axes,

@@ -74,8 +74,18 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
     tau_static = t.G + t.K - Au
     tau_dynamic = t.inertial_kane + ca.mtimes(t.D, v) + tau_static
     estimate_outputs = ("f", "gram_eigenvalues", "jtau", "gram")
-    static = zip(estimate_outputs, least_squares_force(t.J_EE, tau_static))
-    dynamic = zip(estimate_outputs, least_squares_force(t.J_EE, tau_dynamic))
+    nv = v.numel()
+    rows = mech.estimate_rows
+
+    def solve(J: ca.SX, tau: ca.SX, keep: list[int] = rows):
+        """J^T f = tau on the rows whose generalised force is known: a
+        position-controlled joint's row carries its unknown servo torque."""
+        if len(keep) == J.size2():
+            return least_squares_force(J, tau)
+        return least_squares_force(J[:, keep], tau[keep])
+
+    static = zip(estimate_outputs, solve(t.J_EE, tau_static))
+    dynamic = zip(estimate_outputs, solve(t.J_EE, tau_dynamic))
     h = Au - t.coriolis_kane - ca.mtimes(t.D, v) - t.G - t.K
 
     f_ee = ca.SX.sym("f", mech.dim)
@@ -83,11 +93,14 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
 
     # Arm-only: the joint rows alone (base rows dropped, coupling kept), free of
     # the thrust model. Weighted: every row, scaled by the square root of its weight.
+    # A model with no such rows (a rigid tool, an arm of servos) still emits
+    # the function; the Rust side refuses the method for it.
     nb = mech.base_velocities
-    arm_only = zip(estimate_outputs, least_squares_force(t.J_EE[:, nb:], tau_dynamic[nb:]))
+    arm_rows = [i - nb for i in mech.arm_estimate_rows]
+    arm_only = zip(estimate_outputs, solve(t.J_EE[:, nb:], tau_dynamic[nb:], arm_rows))
     weights = ca.SX.sym("w", v.numel())
     root = ca.sqrt(weights)
-    weighted = zip(estimate_outputs, least_squares_force(ca.mtimes(t.J_EE, ca.diag(root)), root * tau_dynamic))
+    weighted = zip(estimate_outputs, solve(ca.mtimes(t.J_EE, ca.diag(root)), root * tau_dynamic))
 
     # Generalised-momentum observer (De Luca and Mattone 2005): with
     # p = M v and beta = G + K + D v - C^T v, p' = A u - beta + J_EE^T f. Over a
@@ -98,7 +111,6 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
     # a = exp(-K_O dt). The decay a comes in as an input: the Rust side
     # computes the exponentials once per sample period, not on every update.
     beta = t.G + t.K + ca.mtimes(t.D, v) - t.ct_v
-    nv = v.numel()
     u_prev = ca.SX.sym("u_prev", u.numel())
     dt = ca.SX.sym("dt")
     decay = ca.SX.sym("decay", nv)
@@ -107,7 +119,7 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
     drift_end = ca.mtimes(t.A, u_prev) - beta
     tau_ext = (t.momentum_kane - p_prev) / dt - 0.5 * (drift_prev + drift_end)
     residual = decay * r_prev + (1 - decay) * tau_ext
-    observer = zip(estimate_outputs, least_squares_force(t.J_EE, residual))
+    observer = zip(estimate_outputs, solve(t.J_EE, residual))
 
     # The Kalman filter's process model: v' from the forward dynamics with
     # J_EE^T f, and its Jacobians in the speeds' tangent space. With
@@ -119,10 +131,33 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
     # the thrusts' generalised force A[:, rotors] u[rotors]: a common
     # thrust-scale factor s moves r by thrust_force ds / s.
     residual_dyn = Au - t.inertial_kane - ca.mtimes(t.D, v) - t.G - t.K + ca.mtimes(t.J_EE.T, f_ee)
-    dr_dq = ca.substitute(ca.mtimes(ca.jacobian(residual_dyn, q), mech.N), vd, vd_forward)
-    dr_dv = ca.substitute(ca.jacobian(residual_dyn, v), vd, vd_forward)
     n_rotors = len(mech.rotors)
     thrust_force = ca.mtimes(t.A[:, :n_rotors], u[:n_rotors])
+    filter_vd, filter_M, filter_J = vd_forward, t.M_kane, t.J_EE
+    servo_coupling = ca.SX(0, 0)  # no servo: nothing to return, nothing computed per call
+    if mech.servo_speeds:
+        # A servo's torque is unknown and it holds its rate: the filter's
+        # process model keeps each servo's v' at zero (its motion comes from
+        # its encoder, with a large process noise) and the other rows follow
+        # their dynamics, M_rr v_r' = (h + J_EE^T f)_r. As one symmetric
+        # positive definite system: M with the servo rows and columns
+        # replaced by the identity's, and every right-hand side masked to
+        # the known rows. J_EE's servo columns are zeroed with them, which is
+        # also the Jacobian whose Gram matrix conditions the force.
+        keep = ca.DM([1.0 if i in rows else 0.0 for i in range(nv)])
+        mask = ca.diag(keep)
+        filter_M = ca.mtimes(mask, ca.mtimes(t.M_kane, mask)) + ca.diag(1 - keep)
+        filter_vd = cholesky_solve(filter_M, ca.mtimes(mask, h + ca.mtimes(t.J_EE.T, f_ee)))
+        filter_J = ca.mtimes(t.J_EE, mask)
+        residual_dyn = ca.mtimes(mask, residual_dyn)
+        thrust_force = ca.mtimes(mask, thrust_force)
+        # The true M's block between the known rows and the servo columns:
+        # a servo's acceleration a moves the other rows by -M_rr^-1 M_rs a,
+        # the direction along which the filter spreads the servo's process
+        # noise (the arm's reaction on the base).
+        servo_coupling = ca.mtimes(mask, ca.mtimes(t.M_kane, ca.diag(1 - keep)))
+    dr_dq = ca.substitute(ca.mtimes(ca.jacobian(residual_dyn, q), mech.N), vd, filter_vd)
+    dr_dv = ca.substitute(ca.jacobian(residual_dyn, v), vd, filter_vd)
 
     Q, V, VD, U, PP = ("q", q), ("v", v), ("vd", vd), ("u", u), ("p", P)
     funcs = [
@@ -163,8 +198,8 @@ def build(model: str, mech: Mechanism, t: Terms, p: ParameterVector) -> list[ca.
            list(observer) + [("r", residual), ("momentum", t.momentum_kane), ("drift", drift)]),
         # The Kalman filter's process model and its Jacobians.
         fn("filter_model", [Q, V, U, ("f", f_ee), PP],
-           [("vd", vd_forward), ("M", t.M_kane), ("dr_dq", dr_dq), ("dr_dv", dr_dv), ("J_EE", t.J_EE),
-            ("thrust_force", thrust_force)]),
+           [("vd", filter_vd), ("M", filter_M), ("dr_dq", dr_dq), ("dr_dv", dr_dv), ("J_EE", filter_J),
+            ("thrust_force", thrust_force), ("servo_coupling", servo_coupling)]),
     ]
     names = [f.name().removeprefix(symbol_prefix(model)) for f in funcs]
     assert names == FUNCTION_NAMES, names

@@ -78,6 +78,15 @@ class Inertia:
     full: bool
 
 
+# How a joint's torque is known. "elastic": from the model (its spring, its
+# damping and the tendons that cross it), so its rows enter the estimates.
+# "position": a position-controlled servo whose torque is unknown; its rows
+# leave every estimate, its angle and rate are measured, and its stiffness,
+# damping and rest angle are the servo's position loop (gains and command),
+# which only the simulator uses.
+ACTUATIONS = ("elastic", "position")
+
+
 @dataclass(frozen=True)
 class Joint:
     axes: tuple[tuple[float, float, float], ...]  # unit vectors, applied in sequence (intrinsic)
@@ -85,6 +94,11 @@ class Joint:
     stiffness: tuple[float, ...]
     damping: tuple[float, ...]
     rest: tuple[float, ...]
+    actuation: str = "elastic"  # one of ACTUATIONS
+
+    @property
+    def position_controlled(self) -> bool:
+        return self.actuation == "position"
 
 
 @dataclass(frozen=True)
@@ -111,8 +125,9 @@ class Rotor:
 class Tendon:
     name: str
     angle: float  # around the backbone, from the link frame's +x [rad]
-    offset: float  # distance from the backbone [m]
+    offsets: tuple[float, ...]  # distance from the backbone at each joint it crosses [m]
     joints: tuple[int, ...]  # 0-based indices of the joints it crosses
+    uniform: bool = True  # one offset for every joint (the file gave a number, not a list)
 
 
 @dataclass(frozen=True)
@@ -128,14 +143,19 @@ class Geometry:
     arm_mount: tuple[float, float, float]
     rotors: tuple[Rotor, ...]
     tendons: tuple[Tendon, ...]
-    links: tuple[Link, ...]
-    ee_link: int  # 0-based
-    ee_offset: tuple[float, float, float]  # link frame, from the link's far end
+    links: tuple[Link, ...]  # empty: a rigid tool fixed to the base
+    ee_link: int | None  # 0-based; None for a rigid tool
+    ee_offset: tuple[float, float, float]  # link frame from the link's far end; base frame from the base COM for a tool
     source_bytes: bytes = field(repr=False, compare=False, default=b"")
 
     @property
     def n_links(self) -> int:
         return len(self.links)
+
+    @property
+    def rigid_tool(self) -> bool:
+        """No arm: the end effector is a point fixed to the base."""
+        return not self.links
 
     @property
     def planar(self) -> bool:
@@ -328,6 +348,10 @@ def _positive_definite(table: _Table, key: str, m) -> None:
 
 
 def _joint(lt: _Table, index: int, planar: bool) -> Joint:
+    actuation = lt.string("actuation", default="elastic")
+    if actuation not in ACTUATIONS:
+        raise lt.error("actuation", f"unknown actuation {actuation!r} (known: {', '.join(ACTUATIONS)}: "
+                                    "\"elastic\" for a joint whose torque the model gives, \"position\" for a servo)")
     if planar:
         raw = lt.raw("axes", default=["z"], required=False)
     else:
@@ -354,6 +378,7 @@ def _joint(lt: _Table, index: int, planar: bool) -> Joint:
         stiffness=_per_axis(lt, "stiffness", n, "nonnegative"),
         damping=_per_axis(lt, "damping", n, "nonnegative"),
         rest=_per_axis(lt, "rest", n, "finite", default=0.0),
+        actuation=actuation,
     )
 
 
@@ -397,6 +422,9 @@ def load(path: Path) -> Geometry:
     base_inertia = _inertia(base_t, "inertia", planar)
     labels = base_damping_labels(base)
     base_damping = base_t.vector("damping", len(labels), "nonnegative")
+    has_links = bool(top.raw("links", [], required=False))
+    if not has_links and base_t.has("arm_mount"):
+        raise base_t.error("arm_mount", "a model with no [[links]] (a rigid tool) has no arm to mount")
     arm_mount = _embed(base_t.vector("arm_mount", dim, default=[0.0] * dim))
     base_t.finish()
 
@@ -421,9 +449,9 @@ def load(path: Path) -> Geometry:
     if not rotors:
         raise top.error("rotors", "at least one rotor is required ([[rotors]])")
 
-    link_tables = top.tables("links")
-    if not link_tables:
-        raise top.error("links", "at least one link is required ([[links]])")
+    # No [[links]]: a drone carrying a rigid tool, its end effector a point
+    # fixed in the base frame.
+    link_tables = top.tables("links", required=False)
     links = []
     for i, lt in enumerate(link_tables):
         joint = _joint(lt, i, planar)
@@ -437,11 +465,16 @@ def load(path: Path) -> Geometry:
         lt.finish()
 
     tendons = []
-    for tt in top.tables("tendons", required=False):
+    tendon_tables = top.tables("tendons", required=False)
+    if tendon_tables and not links:
+        raise top.error("tendons", "a tendon crosses joints, and a model with no [[links]] (a rigid tool) has none")
+    for tt in tendon_tables:
         tname = _identifier(tt, "name", tt.string("name"), "input name")
         angle = math.radians(tt.number("angle"))
-        offset = tt.number("offset", "positive")
-        joints_raw = tt.raw("joints", default=list(range(1, len(links) + 1)), required=False)
+        # By default a tendon crosses every joint whose torque it can drive:
+        # a servo's torque is unknown, so no tendon crosses one.
+        elastic = [j + 1 for j, link in enumerate(links) if not link.joint.position_controlled]
+        joints_raw = tt.raw("joints", default=elastic, required=False)
         if not isinstance(joints_raw, list) or not joints_raw:
             raise tt.error("joints", "expected a non-empty list of joint numbers (1-based)")
         joints = []
@@ -450,15 +483,33 @@ def load(path: Path) -> Geometry:
                 raise tt.error(f"joints[{k}]", f"expected a joint number in 1..{len(links)} (joint j is at the start of link j), got {j!r}")
             if j - 1 in joints:
                 raise tt.error(f"joints[{k}]", f"joint {j} listed twice")
+            if links[j - 1].joint.position_controlled:
+                raise tt.error(f"joints[{k}]", f"joint {j} is a servo (actuation = \"position\"): its torque is unknown, so no tendon may cross it")
             joints.append(j - 1)
-        tendons.append(Tendon(tname, angle, offset, tuple(joints)))
+        # One moment arm for every joint, or one per joint it crosses (a
+        # tapered arm), in the order of `joints`.
+        raw_offset = tt.raw("offset")
+        if isinstance(raw_offset, list):
+            offsets = _vector(tt, "offset", raw_offset, len(joints), "positive")
+            uniform = False
+        else:
+            offsets = (_check_number(tt, "offset", raw_offset, "positive"),) * len(joints)
+            uniform = True
+        tendons.append(Tendon(tname, angle, offsets, tuple(joints), uniform))
         tt.finish()
 
     ee_t = top.table("end_effector")
-    ee_link = ee_t.integer("link")
-    if not 1 <= ee_link <= len(links):
-        raise ee_t.error("link", f"expected a link number in 1..{len(links)}, got {ee_link}")
-    ee_offset = _embed(ee_t.vector("offset", dim, default=[0.0] * dim))
+    if links:
+        ee_link = ee_t.integer("link")
+        if not 1 <= ee_link <= len(links):
+            raise ee_t.error("link", f"expected a link number in 1..{len(links)}, got {ee_link}")
+        ee_link -= 1
+        ee_offset = _embed(ee_t.vector("offset", dim, default=[0.0] * dim))
+    else:
+        if ee_t.has("link"):
+            raise ee_t.error("link", "a model with no [[links]] is a rigid tool: give only `offset`, the tool tip in the base frame")
+        ee_link = None
+        ee_offset = _embed(ee_t.vector("offset", dim))
     ee_t.finish()
     top.finish()
 
@@ -477,6 +528,6 @@ def load(path: Path) -> Geometry:
     return Geometry(
         path=path, name=name, description=description, base=base, gravity=gravity,
         base_mass=base_mass, base_inertia=base_inertia, base_damping=base_damping, arm_mount=arm_mount,
-        rotors=tuple(rotors), tendons=tuple(tendons), links=tuple(links), ee_link=ee_link - 1, ee_offset=ee_offset,
+        rotors=tuple(rotors), tendons=tuple(tendons), links=tuple(links), ee_link=ee_link, ee_offset=ee_offset,
         source_bytes=source,
     )

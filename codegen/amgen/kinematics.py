@@ -91,6 +91,13 @@ class Mechanism:
     ee_position: ca.SX
     ee_velocity: ca.SX  # world frame, linear in v
     force_axes: list[str]
+    servo_speeds: list[int]  # speeds of position-controlled joints (their torque is unknown)
+    estimate_rows: list[int]  # the other rows: what every estimate solves with
+
+    @property
+    def arm_estimate_rows(self) -> list[int]:
+        """The joint rows an estimate may use: the arm-only estimate's rows."""
+        return [i for i in self.estimate_rows if i >= self.base_velocities]
 
     @property
     def dim(self) -> int:
@@ -250,7 +257,11 @@ def build(geometry: Geometry, p: ParameterVector, layout: Layout) -> Mechanism:
     for j, index in enumerate(layout.base_damping):
         rayleigh += 0.5 * p.at(index) * v[j] ** 2
 
-    ee_far, ee_far_velocity, ee_rot, ee_omega = far_ends[g.ee_link]
+    if g.rigid_tool:
+        # The tool tip is fixed in the base frame, from the base's centre of mass.
+        ee_far, ee_far_velocity, ee_rot, ee_omega = base_pos, base_velocity, base_rot, base_omega
+    else:
+        ee_far, ee_far_velocity, ee_rot, ee_omega = far_ends[g.ee_link]
     ee_position = (ee_far + ca.mtimes(ee_rot, p.vec(layout.ee_offset)))[0:d]
     ee_velocity = carried(ee_far_velocity, ee_omega, ee_rot, p.vec(layout.ee_offset))[0:d]
 
@@ -268,10 +279,24 @@ def build(geometry: Geometry, p: ParameterVector, layout: Layout) -> Mechanism:
     first = [nbq + sum(len(l.joint.axes) for l in g.links[:j]) for j in range(g.n_links)]
     tendons = []
     for t, lay in zip(g.tendons, layout.tendons):
-        length = 0
-        for j, k, coefficient in tendon_coefficients(g, t):
-            length += coefficient * q[first[j] + k]
-        tendons.append(Tendon(t.name, p.at(lay["offset"]) * length))
+        if t.uniform:
+            length = 0
+            for j, k, coefficient in tendon_coefficients(g, t):
+                length += coefficient * q[first[j] + k]
+            tendons.append(Tendon(t.name, p.at(lay["offset"]) * length))
+        else:
+            # A tapered arm: each joint's moment arm is its own parameter.
+            offset = dict(zip(t.joints, lay["offsets"]))
+            length = 0
+            for j, k, coefficient in tendon_coefficients(g, t):
+                length += p.at(offset[j]) * coefficient * q[first[j] + k]
+            tendons.append(Tendon(t.name, length))
+
+    # The rows of the equations of motion the estimates use: every speed
+    # but a position-controlled joint's, whose torque is unknown.
+    servo = [first_v + k for first_v, link in zip(_first_speeds(g, nbv), g.links)
+             for k in range(len(link.joint.axes)) if link.joint.position_controlled]
+    estimate_rows = [i for i in range(nv) if i not in servo]
 
     return Mechanism(
         q=q, v=v, qdot=qdot, N=N, coordinates=coordinates, velocities=velocities,
@@ -279,4 +304,10 @@ def build(geometry: Geometry, p: ParameterVector, layout: Layout) -> Mechanism:
         up=ca.DM([0, 1]) if planar else ca.DM([0, 0, 1]), base_omega=base_omega, bodies=bodies,
         spring_potential=spring, rayleigh=rayleigh, rotors=rotors, tendons=tendons,
         ee_position=ee_position, ee_velocity=ee_velocity, force_axes=["fx", "fy"] if planar else ["fx", "fy", "fz"],
+        servo_speeds=servo, estimate_rows=estimate_rows,
     )
+
+
+def _first_speeds(g: Geometry, nbv: int) -> list[int]:
+    """Index in v of each joint's first rate."""
+    return [nbv + sum(len(l.joint.axes) for l in g.links[:j]) for j in range(g.n_links)]

@@ -151,8 +151,16 @@ def build(geometry: Geometry) -> tuple[ParameterVector, Layout]:
             "thrust_scale": p.add(f"{r.name}_thrust_scale", r.thrust_scale, "positive", "1",
                                   f"thrust rotor {r.name} produces per newton commanded"),
         })
-    tendons = [{"offset": p.add(f"{t.name}_offset", t.offset, "positive", "m", f"distance of tendon {t.name} from the backbone")}
-               for t in g.tendons]
+    tendons = []
+    for t in g.tendons:
+        if t.uniform:
+            index = p.add(f"{t.name}_offset", t.offsets[0], "positive", "m", f"distance of tendon {t.name} from the backbone")
+            offsets = [index] * len(t.joints)
+        else:
+            offsets = [p.add(f"{t.name}_offset_{j + 1}", r, "positive", "m",
+                             f"distance of tendon {t.name} from the backbone at joint {j + 1}")
+                       for j, r in zip(t.joints, t.offsets)]
+        tendons.append({"offset": offsets[0] if t.uniform else None, "offsets": offsets})
 
     links = []
     for i, link in enumerate(g.links, start=1):
@@ -171,7 +179,9 @@ def build(geometry: Geometry) -> tuple[ParameterVector, Layout]:
             entry["damping"].append(p.add(f"{prefix}_damping", link.joint.damping[k], "nonnegative", "N m s/rad", f"viscous damping of {where}"))
             entry["rest"].append(p.add(f"{prefix}_rest", link.joint.rest[k], "finite", "rad", f"spring rest angle of {where}"))
         links.append(entry)
-    ee_offset = _vector(p, "ee_offset", g.ee_offset, "m", f"end effector from the far end of link {g.ee_link + 1}, in its frame", dim)
+    where = ("end effector from the base's centre of mass, in the base frame (a rigid tool)" if g.rigid_tool
+             else f"end effector from the far end of link {g.ee_link + 1}, in its frame")
+    ee_offset = _vector(p, "ee_offset", g.ee_offset, "m", where, dim)
     p.freeze()
     layout = Layout(gravity, base_mass, base_inertia, base_damping, arm_mount, links, rotors, tendons, ee_offset)
     return p, layout

@@ -13,6 +13,7 @@ committed and diffable like the C, and `make check-generated` covers them.
 from __future__ import annotations
 
 import json
+import re
 
 
 def type_name(model: str) -> str:
@@ -73,7 +74,8 @@ def _structure(s: dict) -> str:
         out.append("            axes: &[")
         for a in link["axes"]:
             out.append(f"                JointAxis {{ axis: {_axis(a['axis'])}, coordinate: {a['coordinate']}, "
-                       f"velocity: {a['velocity']}, stiffness: {a['stiffness']}, damping: {a['damping']}, rest: {a['rest']} }},")
+                       f"velocity: {a['velocity']}, stiffness: {a['stiffness']}, damping: {a['damping']}, rest: {a['rest']}, "
+                       f"actuation: Actuation::{a['actuation'].capitalize()} }},")
         out.append("            ],")
         out.append("        },")
     out.append("    ],")
@@ -84,9 +86,9 @@ def _structure(s: dict) -> str:
     out.append("    ],")
     out.append("    tendons: &[")
     for t in s["tendons"]:
-        out.append(f"        TendonStructure {{ input: {t['input']}, angle_degrees: {_f64(t['angle_degrees'])}, offset: {t['offset']}, joints: &{t['joints']} }},")
+        out.append(f"        TendonStructure {{ input: {t['input']}, angle_degrees: {_f64(t['angle_degrees'])}, offsets: &{t['offsets']}, joints: &{t['joints']} }},")
     out.append("    ],")
-    out.append(f"    ee_link: {s['ee_link']},")
+    out.append(f"    ee_link: {_opt(s['ee_link'])},")
     out.append(f"    ee_offset: {_vec3(s['ee_offset'])},")
     out.append("};")
     return "\n".join(out) + "\n"
@@ -103,7 +105,11 @@ def model_module(m: dict, banner: list[str]) -> str:
     nq, nv, nu, nf, np_ = d["nq"], d["nv"], d["nu"], d["nf"], d["np"]
     s = [_comment(banner)]
     s.append("use crate::generated::{CasadiFunction, Work};\n")
-    s.append("use crate::structure::{BaseKind, InertiaParams, JointAxis, LinkStructure, RotorStructure, Structure, TendonStructure};\n")
+    structure = _structure(m["structure"])
+    # Only the structure types this model's data names (a rigid tool has no links, joints or tendons).
+    used = [t for t in ("Actuation", "BaseKind", "InertiaParams", "JointAxis", "LinkStructure", "RotorStructure",
+                        "Structure", "TendonStructure") if re.search(rf"\b{t}\b", structure)]
+    s.append(f"use crate::structure::{{{', '.join(used)}}};\n")
     s.append("use crate::{Constraint, GeneratedModel, InputKind, InputSpec, ParameterSpec};\n")
     s.append("use core::ffi::CStr;\n\n")
     s.append(f"/// Generalised coordinates: the length of q.\npub const NQ: usize = {nq};\n")
@@ -147,7 +153,7 @@ def model_module(m: dict, banner: list[str]) -> str:
                  f"constraint: Constraint::{CONSTRAINTS[p['constraint']]}, unit: {_str(p['unit'])}, description: {_str(p['description'])} }},\n")
     s.append("];\n\n")
     s.append("crate::parameters_struct!(Params, NP, PARAMETER_SPECS);\n\n")
-    s.append(_structure(m["structure"]) + "\n")
+    s.append(structure + "\n")
 
     inputs = ", ".join(
         f"InputSpec {{ name: {_str(i['name'])}, kind: InputKind::{KINDS[i['kind']]}, min: {_f64(i['min'])}, max: {_f64(i['max'])} }}"
@@ -171,6 +177,8 @@ def model_module(m: dict, banner: list[str]) -> str:
     s.append(f"    const BASE_COORDINATES: usize = {d['base_coordinates']};\n")
     s.append(f"    const BASE_VELOCITIES: usize = {d['base_velocities']};\n")
     s.append(f"    const QUATERNION: Option<usize> = {_opt(m['quaternion'])};\n")
+    rows = ", ".join("true" if i in m["estimate_rows"] else "false" for i in range(nv))
+    s.append(f"    const ESTIMATE_ROWS: [bool; NV] = [{rows}];\n")
     s.append(f"    const INPUTS: [InputSpec; NU] = [{inputs}];\n")
     s.append(f"    const FORCE_AXES: [&'static str; NF] = {_strings(m['force_axes'])};\n")
     s.append("    const STRUCTURE: &'static Structure = &STRUCTURE;\n")

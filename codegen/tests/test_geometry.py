@@ -84,10 +84,35 @@ class BadGeometry(unittest.TestCase):
                                      "inertia = [[1e-3, 1e-5, 0.0], [0.0, 1e-3, 0.0], [0.0, 0.0, 1e-3]]")
         self.assertSpatialProblem(asymmetric, "base.inertia", "must be symmetric")
 
-    def test_zero_links(self):
+    def test_no_links_is_a_rigid_tool_and_keeps_nothing_of_an_arm(self):
         head = PLANAR.split("[[links]]")[0].replace("[base]", "links = []\n\n[base]")
         tail = "[end_effector]\nlink = 1\n"
-        self.assertProblem(head + tail, "links", "at least one link")
+        self.assertProblem(head + tail, "base.arm_mount", "rigid tool")
+
+    def test_a_tapered_tendon_gives_one_offset_per_joint(self):
+        tapered = PLANAR.replace("offset = 0.05\n", "offset = [0.05, 0.04, 0.03]\n", 1)
+        self.assertProblem(tapered, "tendons[1].offset", "expected 4 numbers")
+        g = load_variant(PLANAR.replace("offset = 0.05\n", "offset = [0.05, 0.04, 0.03, 0.02]\n", 1))
+        self.assertEqual(g.tendons[1].offsets, (0.05, 0.04, 0.03, 0.02))
+        self.assertFalse(g.tendons[1].uniform)
+        self.assertProblem(PLANAR.replace("offset = 0.05\n", "offset = [0.05, -0.04, 0.03, 0.02]\n", 1),
+                           "tendons[1].offset[1]", "positive")
+
+    def test_an_actuation_is_elastic_or_position(self):
+        self.assertProblem(PLANAR.replace("stiffness = 0.5", 'actuation = "torque"\nstiffness = 0.5', 1),
+                           "links[0].actuation", "unknown actuation")
+        servo = (MODELS / "servo3.toml").read_text().replace("joints = [2, 3]", "joints = [1, 2, 3]", 1)
+        self.assertProblem(servo, "tendons[0].joints[0]", "is a servo", name="servo3")
+
+    def test_a_rigid_tool_has_its_tip_in_the_base_frame_only(self):
+        tool = (MODELS / "tool.toml").read_text()
+        self.assertProblem(tool.replace("[end_effector]", "[end_effector]\nlink = 1"), "end_effector.link",
+                           "rigid tool", name="tool")
+        self.assertProblem(tool.replace("[end_effector]", '[[tendons]]\nname = "t"\nangle = 0.0\noffset = 0.01\n\n[end_effector]'),
+                           "tendons", "rigid tool", name="tool")
+        self.assertProblem(tool.replace("damping = [0.02", "arm_mount = [0.0, 0.0, 0.0]\ndamping = [0.02"),
+                           "base.arm_mount", "rigid tool", name="tool")
+        self.assertProblem(tool.replace("offset = [0.3, 0.0, -0.05]", ""), "end_effector.offset", "", name="tool")
 
     def test_typo_is_an_unknown_key(self):
         self.assertProblem(PLANAR.replace("stiffness = 0.5", "stifness = 0.5\nstiffness = 0.5", 1), "links[0].stifness", "unknown key")
@@ -147,6 +172,14 @@ class Meaning(unittest.TestCase):
         one, two = ([c for _, _, c in kinematics.tendon_coefficients(p, t)] for t in p.tendons)
         self.assertEqual(one, [-1.0] * 4, "tendon 1 shortens as every joint bends positively")
         self.assertEqual(two, [1.0] * 4)
+
+    def test_a_servo_row_leaves_the_estimate(self):
+        g = geometry.load(MODELS / "servo3.toml")
+        self.assertEqual([link.joint.actuation for link in g.links], ["position", "elastic", "elastic"])
+        tool = geometry.load(MODELS / "tool.toml")
+        self.assertTrue(tool.rigid_tool)
+        self.assertIsNone(tool.ee_link)
+        self.assertEqual(tool.ee_offset, (0.3, 0.0, -0.05))
 
 
 if __name__ == "__main__":

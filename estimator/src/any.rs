@@ -76,7 +76,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
                 AnyEstimator::DynamicFiltered(FilteredDynamicEstimator::new(model, bandwidth_hz)?)
             }
             Method::Momentum => AnyEstimator::Momentum(MomentumObserver::new(model, bandwidth_hz)?),
-            Method::ArmOnly => AnyEstimator::Dynamic(DynamicEstimator::arm_only(model)),
+            Method::ArmOnly => AnyEstimator::Dynamic(DynamicEstimator::arm_only(model)?),
             Method::Weighted => {
                 let w = default_weights(&model)?;
                 AnyEstimator::Dynamic(DynamicEstimator::weighted(model, w)?)

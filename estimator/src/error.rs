@@ -170,6 +170,17 @@ pub enum Error {
         /// The method's name.
         method: &'static str,
     },
+    /// The model cannot support this method: the arm-only estimate of a
+    /// model with no joint row of known torque (a rigid tool, an arm of
+    /// servos).
+    MethodUnavailable {
+        /// The method's name.
+        method: &'static str,
+        /// The model's name.
+        model: &'static str,
+        /// Why.
+        reason: &'static str,
+    },
     /// Generated code produced NaN or an infinity from finite inputs
     /// (overflow, or a configuration where the formula breaks down).
     NonFiniteResult {
@@ -283,6 +294,9 @@ impl fmt::Display for Error {
                 f,
                 "the {method} needs the whole log at once and cannot estimate sample by sample (use KalmanSmoother::smooth)"
             ),
+            Error::MethodUnavailable { method, model, reason } => {
+                write!(f, "the {method} estimate is not available for model {model}: {reason}")
+            }
             Error::NonFiniteResult { function, index } => {
                 write!(f, "generated function {function} produced a non-finite value at output element {index}")
             }
@@ -310,6 +324,7 @@ impl Error {
             | Error::ArgumentSize { .. }
             | Error::ArgumentCount { .. }
             | Error::OfflineMethod { .. }
+            | Error::MethodUnavailable { .. }
             | Error::TooLarge { .. } => Status::InvalidArgument,
             Error::InvalidParameter { .. } | Error::NonPhysicalInertia { .. } | Error::UnknownParameter => {
                 Status::InvalidParameters

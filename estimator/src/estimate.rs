@@ -118,7 +118,31 @@ pub fn arm_only_estimate<
     vd: &SVector<f64, NV>,
     u: &SVector<f64, NU>,
 ) -> Result<Estimate<NF>, Error> {
+    arm_rows_available::<G, NQ, NV, NU, NF>()?;
     rows_with(model, &mut ws.work, &Rows::ArmOnly, q, v, vd, u)
+}
+
+/// The arm-only estimate needs at least one joint row of known torque: a
+/// rigid tool has no joint, and a servo's row carries its unknown torque.
+fn arm_rows_available<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>() -> Result<(), Error> {
+    if G::ESTIMATE_ROWS[G::BASE_VELOCITIES..].iter().any(|&row| row) {
+        return Ok(());
+    }
+    Err(Error::MethodUnavailable {
+        method: "arm-only",
+        model: G::NAME,
+        reason: if G::BASE_VELOCITIES == NV {
+            "it is a rigid tool, with no joint rows"
+        } else {
+            "every joint is position-controlled, so no joint row has a known torque"
+        },
+    })
 }
 
 /// Weighted least squares over every row of paper eq. 2:
@@ -140,7 +164,7 @@ pub fn weighted_estimate<
     u: &SVector<f64, NU>,
     w: &SVector<f64, NV>,
 ) -> Result<Estimate<NF>, Error> {
-    check_weights(w)?;
+    check_weights::<G, NQ, NV, NU, NF>(w)?;
     rows_with(model, &mut ws.work, &Rows::Weighted(*w), q, v, vd, u)
 }
 
@@ -197,13 +221,25 @@ fn rows_checked<
 
 /// Weights finite and non-negative, and not all zero: a least-squares fit
 /// of no row has no solution.
-fn check_weights<const NV: usize>(w: &SVector<f64, NV>) -> Result<(), Error> {
+fn check_weights<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    w: &SVector<f64, NV>,
+) -> Result<(), Error> {
     validate::finite("w", w.as_slice())?;
     if let Some(index) = w.iter().position(|&v| v < 0.0) {
         return Err(Error::NegativeWeight { index, value: w[index] });
     }
     if w.iter().all(|&v| v == 0.0) {
         return Err(Error::InvalidSetting { name: "weights (all zero)", value: 0.0 });
+    }
+    // A servo's row leaves the estimate, and its weight with it.
+    if w.iter().zip(G::ESTIMATE_ROWS).all(|(&v, row)| v == 0.0 || !row) {
+        return Err(Error::InvalidSetting { name: "weights (zero on every row of known torque)", value: 0.0 });
     }
     Ok(())
 }
@@ -457,14 +493,16 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         Self::with_rows_unchecked(model, Rows::All)
     }
 
-    /// The arm-only estimate, with v' by backward difference.
-    pub fn arm_only(model: Model<G, NQ, NV, NU, NF>) -> Self {
-        Self::with_rows_unchecked(model, Rows::ArmOnly)
+    /// The arm-only estimate, with v' by backward difference
+    /// ([`Error::MethodUnavailable`] for a model with no joint row of known torque).
+    pub fn arm_only(model: Model<G, NQ, NV, NU, NF>) -> Result<Self, Error> {
+        arm_rows_available::<G, NQ, NV, NU, NF>()?;
+        Ok(Self::with_rows_unchecked(model, Rows::ArmOnly))
     }
 
     /// The weighted least-squares estimate, with v' by backward difference.
     pub fn weighted(model: Model<G, NQ, NV, NU, NF>, w: SVector<f64, NV>) -> Result<Self, Error> {
-        check_weights(&w)?;
+        check_weights::<G, NQ, NV, NU, NF>(&w)?;
         Ok(Self::with_rows_unchecked(model, Rows::Weighted(w)))
     }
 

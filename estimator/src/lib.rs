@@ -92,8 +92,9 @@ pub use estimate::{
     FilteredDynamicEstimator, ForceEstimator, Rows, StaticEstimator,
 };
 pub use kalman::{
-    sample_sigma, specific_force, KalmanEstimator, KalmanFilter, KalmanSettings, DIVERGENCE_NIS, DIVERGENCE_SAMPLES,
-    ICM42688P_DENSITY, JUMP_CALM_NIS, JUMP_CALM_SAMPLES, JUMP_EVENT_SAMPLES,
+    sample_sigma, specific_force, Fresh, KalmanEstimator, KalmanFilter, KalmanSettings, DIVERGENCE_NIS,
+    DIVERGENCE_SAMPLES, ICM42688P_DENSITY, JUMP_CALM_NIS, JUMP_CALM_SAMPLES, JUMP_EVENT_SAMPLES,
+    SERVO_ACCELERATION_NOISE,
 };
 #[cfg(feature = "std")]
 pub use kalman::{KalmanSmoother, SampleError, SmootherSample};

@@ -147,6 +147,10 @@ pub trait GeneratedModel<const NQ: usize, const NV: usize, const NU: usize, cons
     const BASE_VELOCITIES: usize;
     /// Index of the quaternion's scalar part qw in q (spatial models).
     const QUATERNION: Option<usize>;
+    /// Which rows of the equations of motion (one per speed) the estimates
+    /// solve with: every row whose generalised force the model knows, so
+    /// all but a position-controlled joint's.
+    const ESTIMATE_ROWS: [bool; NV];
     /// The inputs: rotor thrusts, then tendon tensions.
     const INPUTS: [InputSpec; NU];
     /// Names of the force components (`fx`, `fy`, `fz`).

@@ -231,6 +231,8 @@ pub const SIGNATURES: [Signature; FUNCTION_COUNT] = [
             ("dr_dv", Size::Nv, Size::Nv),
             ("J_EE", Size::Nf, Size::Nv),
             ("thrust_force", NV_VECTOR, Size::One),
+            // NV x NV for a model with position-controlled joints, 0 x 0 otherwise.
+            ("servo_coupling", Size::Any, Size::Any),
         ],
     },
 ];

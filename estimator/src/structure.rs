@@ -39,6 +39,19 @@ pub struct InertiaParams {
     pub yz: Option<usize>,
 }
 
+/// How a joint's torque is known.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Actuation {
+    /// From the model: the joint's spring and damping and the tendons that
+    /// cross it. Its rows enter every estimate.
+    Elastic,
+    /// A position-controlled servo whose torque is unknown: its rows leave
+    /// every estimate, its angle and rate are measured. Its stiffness,
+    /// damping and rest angle are the servo's position loop (gains and
+    /// command), which only the simulator uses.
+    Position,
+}
+
 /// One revolute axis of a joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointAxis {
@@ -54,6 +67,8 @@ pub struct JointAxis {
     pub damping: usize,
     /// See `stiffness`.
     pub rest: usize,
+    /// How the joint's torque is known.
+    pub actuation: Actuation,
 }
 
 /// One link: the body that follows a joint.
@@ -96,8 +111,10 @@ pub struct TendonStructure {
     /// Angle around the backbone from the link frame's +x [deg] (towards +y
     /// in space, towards +z in the plane).
     pub angle_degrees: f64,
-    /// Parameter index of its distance from the backbone.
-    pub offset: usize,
+    /// Parameter index of its distance from the backbone at each joint it
+    /// crosses, in the order of `joints` (one index repeated when the
+    /// geometry gives one offset for all).
+    pub offsets: &'static [usize],
     /// The joints it crosses (0-based link indices).
     pub joints: &'static [usize],
 }
@@ -117,15 +134,17 @@ pub struct Structure {
     pub base_damping: &'static [usize],
     /// Joint 1 in the base frame.
     pub arm_mount: [Option<usize>; 3],
-    /// The links from the base outwards.
+    /// The links from the base outwards (none: a rigid tool).
     pub links: &'static [LinkStructure],
     /// The rotors.
     pub rotors: &'static [RotorStructure],
     /// The tendons.
     pub tendons: &'static [TendonStructure],
-    /// The link carrying the end effector (0-based).
-    pub ee_link: usize,
-    /// End effector from that link's far end, link frame.
+    /// The link carrying the end effector (0-based); `None`: a rigid tool
+    /// fixed to the base.
+    pub ee_link: Option<usize>,
+    /// End effector from that link's far end in the link frame, or, for a
+    /// rigid tool, from the base's centre of mass in the base frame.
     pub ee_offset: [Option<usize>; 3],
 }
 
@@ -153,6 +172,11 @@ impl Structure {
             BaseKind::Planar => [0.0, -1.0, 0.0],
             BaseKind::Spatial => [0.0, 0.0, -1.0],
         }
+    }
+
+    /// Whether any joint is position-controlled.
+    pub fn has_servos(&self) -> bool {
+        self.links.iter().flat_map(|l| l.axes).any(|a| a.actuation == Actuation::Position)
     }
 
     /// Every inertia of the model (base first), for physical checks.

@@ -62,7 +62,8 @@ fn estimate_paths<
     let count = allocations_during(|| {
         let mut ws = Workspace::<G, NQ, NV, NU, NF>::new();
         let mut estimator = DynamicEstimator::new(model);
-        let mut arm_only = DynamicEstimator::arm_only(model);
+        // None for a model with no joint row of known torque (the rigid tool).
+        let mut arm_only = DynamicEstimator::arm_only(model).ok();
         let mut weighted = DynamicEstimator::weighted(model, SVector::repeat(2.0)).unwrap();
         let mut observer = MomentumObserver::new(model, 5.0).unwrap();
         let mut filtered = FilteredDynamicEstimator::new(model, 5.0).unwrap();
@@ -75,7 +76,9 @@ fn estimate_paths<
             std::hint::black_box(estimator::static_estimate(&model, &mut ws, &q, &u).unwrap());
             std::hint::black_box(estimator::dynamic_estimate(&model, &mut ws, &q, &qdk, &qd, &u).unwrap());
             std::hint::black_box(estimator.update(t, &q, &qdk, &u).unwrap().copied());
-            std::hint::black_box(arm_only.update(t, &q, &qdk, &u).unwrap().copied());
+            if let Some(arm_only) = &mut arm_only {
+                std::hint::black_box(arm_only.update(t, &q, &qdk, &u).unwrap().copied());
+            }
             std::hint::black_box(weighted.update(t, &q, &qdk, &u).unwrap().copied());
             std::hint::black_box(observer.update(t, &q, &qdk, &u).unwrap().copied());
             std::hint::black_box(filtered.update(t, &q, &qdk, &u).unwrap().copied());

@@ -147,10 +147,19 @@ pub fn random_state<
 /// f = R^-1 Q^T tau. Accurate to the condition number times rounding;
 /// nalgebra's SVD pseudo-inverse of these tall matrices was measured a
 /// thousand times less accurate (1e-11 against 1e-15 on spatial4).
-fn pinv_solve<const NV: usize, const NF: usize>(j: &SMatrix<f64, NF, NV>, tau: &SVector<f64, NV>) -> DVector<f64> {
-    let jt = DMatrix::from_column_slice(NV, NF, j.transpose().as_slice());
+/// Only the rows in `known` take part: a position-controlled joint's row
+/// carries its servo's unknown torque (a zero row drops out of the
+/// least-squares problem exactly).
+fn pinv_solve<const NV: usize, const NF: usize>(
+    j: &SMatrix<f64, NF, NV>,
+    tau: &SVector<f64, NV>,
+    known: &[bool; NV],
+) -> DVector<f64> {
+    let mask = |i: usize| if known[i] { 1.0 } else { 0.0 };
+    let jt = DMatrix::from_fn(NV, NF, |r, c| j[(c, r)] * mask(r));
     let qr = jt.qr();
-    let qt_tau = qr.q().transpose() * DVector::from_column_slice(tau.as_slice());
+    let tau = DVector::from_fn(NV, |r, _| tau[r] * mask(r));
+    let qt_tau = qr.q().transpose() * tau;
     qr.r().solve_upper_triangular(&qt_tau).unwrap_or_else(|| DVector::from_element(NF, f64::NAN))
 }
 
@@ -195,6 +204,15 @@ pub fn verify<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
     let mut ws = Workspace::<G, NQ, NV, NU, NF>::new();
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let gravity = p[G::STRUCTURE.gravity];
+    // The rows the estimates solve with, from the structure's joints (not
+    // from the generated ESTIMATE_ROWS): every row but a servo's.
+    let mut known = [true; NV];
+    for axis in G::STRUCTURE.links.iter().flat_map(|l| l.axes) {
+        known[axis.velocity] = axis.actuation != estimator::structure::Actuation::Position;
+    }
+    if known != G::ESTIMATE_ROWS {
+        return Err(Error::InvalidSetting { name: "ESTIMATE_ROWS (disagrees with the joints' actuation)", value: 0.0 });
+    }
 
     let mut c_jee = Accumulator::new("J_EE", "central differences of x_EE along q (+) h v", 1e-8);
     let mut c_n = Accumulator::new("N", "d/dh of q (+) h v, the exponential map", 1e-8);
@@ -342,10 +360,10 @@ pub fn verify<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
         c_dyn_h.add(terms.bias.as_slice(), h.as_slice());
 
         let st = estimator::static_estimate(&model, &mut ws, q, u)?;
-        c_static.add(st.force.as_slice(), pinv_solve(&j, &(spring_gravity - a * u)).as_slice());
+        c_static.add(st.force.as_slice(), pinv_solve(&j, &(spring_gravity - a * u), &known).as_slice());
         let dy = estimator::dynamic_estimate(&model, &mut ws, q, v, vd, u)?;
         let tau = m * vd + coriolis + d * v + spring_gravity - a * u;
-        c_dynamic.add(dy.force.as_slice(), pinv_solve(&j, &tau).as_slice());
+        c_dynamic.add(dy.force.as_slice(), pinv_solve(&j, &tau, &known).as_slice());
 
         // The oracle: an implementation from the physics that shares nothing
         // with the generated code.

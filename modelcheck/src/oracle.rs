@@ -171,9 +171,12 @@ impl Kinematics {
             far_ends.push(far);
             origin = far;
         }
-        let ee_body = &bodies[s.ee_link + 1];
-        let ee =
-            carry(&far_ends[s.ee_link], ee_body.rotation * vector(p, &s.ee_offset), &ee_body.omega, &ee_body.alpha);
+        // A rigid tool's tip is fixed in the base frame, from the base's centre of mass.
+        let (ee_body, ee_origin) = match s.ee_link {
+            Some(link) => (&bodies[link + 1], &far_ends[link]),
+            None => (&bodies[0], &com),
+        };
+        let ee = carry(ee_origin, ee_body.rotation * vector(p, &s.ee_offset), &ee_body.omega, &ee_body.alpha);
         Self { bodies, origins, far_ends, axes: all_axes, ee }
     }
 
@@ -351,8 +354,9 @@ pub fn evaluate<
     };
     for tendon in s.tendons {
         let angle = tendon.angle_degrees.to_radians();
-        let rho = (e1 * angle.cos() + e2 * angle.sin()) * p[tendon.offset];
-        for &j in tendon.joints {
+        let direction = e1 * angle.cos() + e2 * angle.sin();
+        for (&j, &offset) in tendon.joints.iter().zip(tendon.offsets) {
+            let rho = direction * p[offset];
             for a in s.links[j].axes {
                 let e = Vector3::new(a.axis[0], a.axis[1], a.axis[2]);
                 input_matrix[(a.velocity, tendon.input)] -= e.cross(&rho).dot(&down);
@@ -396,5 +400,5 @@ pub fn ee_force<
     let zero = SVector::<f64, NV>::zeros();
     let k = Kinematics::new::<G, NQ, NV, NU, NF>(p, q, &zero, &zero);
     let force = Vector3::from_fn(|i, _| if i < NF { f[i] } else { 0.0 });
-    generalized_wrench::<NV>(s, &k, s.ee_link + 1, &k.ee[0], &force, &Vector3::zeros())
+    generalized_wrench::<NV>(s, &k, s.ee_link.map_or(0, |link| link + 1), &k.ee[0], &force, &Vector3::zeros())
 }

@@ -42,3 +42,23 @@ pub fn zero_configuration<
     }
     q
 }
+
+/// The zero configuration with every joint at its spring's rest angle (a
+/// servo at its command): where the arm comes to rest without gravity.
+pub fn rest_configuration<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: &Model<G, NQ, NV, NU, NF>,
+) -> SVector<f64, NQ> {
+    use estimator::Parameters;
+    let mut q = zero_configuration::<G, NQ, NV, NU, NF>();
+    let p = model.params().as_slice();
+    for axis in G::STRUCTURE.links.iter().flat_map(|l| l.axes) {
+        q[axis.coordinate] = p[axis.rest];
+    }
+    q
+}

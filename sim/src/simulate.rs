@@ -219,13 +219,24 @@ pub fn simulate_with<
         ));
     }
     // Sample by sample; the smoother runs over the whole log at the end.
+    // A method the model cannot support (the arm-only estimate of a rigid
+    // tool) is skipped with a note, its columns NaN.
+    let mut unavailable = vec![false; specs.len()];
     let mut estimators = specs
         .iter()
-        .map(|s| {
-            if s.method.is_causal() {
-                s.build(model).map(Some).map_err(|error| SimError::Estimator { method: s.method.name(), t: 0.0, error })
-            } else {
-                Ok(None)
+        .zip(&mut unavailable)
+        .map(|(s, unavailable)| {
+            if !s.method.is_causal() {
+                return Ok(None);
+            }
+            match s.build(model) {
+                Ok(e) => Ok(Some(e)),
+                Err(error @ estimator::Error::MethodUnavailable { .. }) => {
+                    notes.push(format!("{error}: skipped (its columns are NaN)"));
+                    *unavailable = true;
+                    Ok(None)
+                }
+                Err(error) => Err(SimError::Estimator { method: s.method.name(), t: 0.0, error }),
             }
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -315,8 +326,8 @@ pub fn simulate_with<
         u_lagged = Some(plant.input.at(t_next));
         progress(t_next);
     }
-    for (spec, column) in specs.iter().zip(&mut estimates) {
-        if !spec.method.is_causal() && !smooth_fits {
+    for ((spec, column), &unavailable) in specs.iter().zip(&mut estimates).zip(&unavailable) {
+        if unavailable || (!spec.method.is_causal() && !smooth_fits) {
             *column = vec![None; samples.len()];
         } else if !spec.method.is_causal() {
             *column = smooth(model, spec, &samples).map_err(|e| SimError::Estimator {

@@ -69,7 +69,7 @@ mod state;
 mod update;
 
 pub use accelerometer::{sample_sigma, specific_force, ICM42688P_DENSITY};
-pub use settings::KalmanSettings;
+pub use settings::{KalmanSettings, SERVO_ACCELERATION_NOISE};
 #[cfg(feature = "std")]
 pub use smoother::{KalmanSmoother, SampleError, SmootherSample};
 use state::{Layout, Nominal, State};
@@ -127,6 +127,38 @@ pub(crate) struct Prediction<'a, const NQ: usize, const NV: usize, const NF: usi
     pub(crate) prior: &'a SMatrix<f64, NX, NX>,
     /// The predicted covariance (P-).
     pub(crate) covariance: &'a SMatrix<f64, NX, NX>,
+}
+
+/// Which measurements a sample brings: the tangent components of q and the
+/// components of v measured at this instant (the others are predicted
+/// through, whatever value the sample holds for them), and whether the
+/// filter is fed an accelerometer at all (its bias is a random walk only
+/// then). A uniform-rate log brings everything at every sample
+/// ([`Fresh::all`]); a multi-rate log brings each sensor at its own times.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fresh<const NV: usize> {
+    /// Measured q components (tangent index: a spatial base's attitude is 3).
+    pub q: [bool; NV],
+    /// Measured v components.
+    pub v: [bool; NV],
+    /// Whether the filter has an accelerometer channel (read or not this time).
+    pub accelerometer_channel: bool,
+    /// Variance added to the accelerometer's noise at this instant
+    /// [(m/s^2)^2]: what its prediction cannot know, e.g. how far the held
+    /// motor commands have drifted since their last sample.
+    pub accelerometer_extra_variance: f64,
+}
+
+impl<const NV: usize> Fresh<NV> {
+    /// Every q and v component measured.
+    pub const fn all(accelerometer_channel: bool) -> Self {
+        Self { q: [true; NV], v: [true; NV], accelerometer_channel, accelerometer_extra_variance: 0.0 }
+    }
+
+    /// Whether any q or v component is measured.
+    pub fn any_state(&self) -> bool {
+        self.q.iter().chain(self.v.iter()).any(|&b| b)
+    }
 }
 
 /// Who watches the filter's predictions: nobody on the flight path (`()`,
@@ -259,12 +291,45 @@ impl<
         u: &SVector<f64, NU>,
         acc: Option<&SVector<f64, NF>>,
     ) -> Result<Option<&Estimate<NF>>, Error> {
-        self.step(t, q, v, u, acc, &mut ())
+        self.step(t, q, v, u, acc, &Fresh::all(acc.is_some()), &mut ())
+    }
+
+    /// Feeds a sample of a multi-rate log: only the components `fresh`
+    /// marks are measured now (the others in `q` and `v` are ignored but
+    /// must be plausible: hold their last values), `u` is the input held
+    /// from t on, and `acc` the accelerometer if it was read at t. Between
+    /// measurements of a component its covariance grows by the process
+    /// noise. The first sample initialises the filter from `q` and `v`
+    /// whole: call it once every state channel has been read.
+    pub fn update_fresh(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
+        u: &SVector<f64, NU>,
+        acc: Option<&SVector<f64, NF>>,
+        fresh: &Fresh<NV>,
+    ) -> Result<Option<&Estimate<NF>>, Error> {
+        self.step(t, q, v, u, acc, fresh, &mut ())
+    }
+
+    /// The standard deviation of each speed's and each coordinate's
+    /// estimate (tangent components) now: what a silent channel's growing
+    /// uncertainty looks like (infinite before the first sample).
+    pub fn state_std(&self) -> (SVector<f64, NV>, SVector<f64, NV>) {
+        match &self.state {
+            Some(s) => (
+                SVector::from_fn(|i, _| ComplexField::sqrt(s.p[(i, i)])),
+                SVector::from_fn(|i, _| ComplexField::sqrt(s.p[(Self::IV + i, Self::IV + i)])),
+            ),
+            None => (SVector::repeat(f64::INFINITY), SVector::repeat(f64::INFINITY)),
+        }
     }
 
     /// One sample: predict over the interval with the input that acted
     /// during it, tell `recorder` the prediction, update one channel at a
     /// time, and inject the correction.
+    #[allow(clippy::too_many_arguments)] // one sample's parts, as the public updates take them
     pub(crate) fn step<R: Recorder<NQ, NV, NF, NX>>(
         &mut self,
         t: f64,
@@ -272,6 +337,7 @@ impl<
         v: &SVector<f64, NV>,
         u: &SVector<f64, NU>,
         acc: Option<&SVector<f64, NF>>,
+        fresh: &Fresh<NV>,
         recorder: &mut R,
     ) -> Result<Option<&Estimate<NF>>, Error> {
         let q = validate::sample::<G, NQ, NV, NU, NF>(&self.model, t, q, v, u)?;
@@ -318,14 +384,25 @@ impl<
             v: prev.x.v + delta.fixed_rows::<NV>(Self::IV),
             ..prev.x
         };
-        let noise = process::process_noise::<NV, NF, NX>(&self.settings, acc.is_some());
+        let noise =
+            process::process_noise::<NV, NF, NX>(&self.settings, fresh.accelerometer_channel, &G::ESTIMATE_ROWS);
+        // A servo's noise is dense over the speeds (the arm's reaction): it
+        // joins P before the transition, like the diagonal noise does.
+        let servo_prior = G::STRUCTURE.has_servos().then(|| {
+            let mut p = prev.p;
+            let e = process::servo_noise(&self.settings, &lin, &G::ESTIMATE_ROWS, dt);
+            let block = p.fixed_view::<NV, NV>(Self::IV, Self::IV) + e;
+            p.fixed_view_mut::<NV, NV>(Self::IV, Self::IV).copy_from(&block);
+            p
+        });
+        let prior = servo_prior.as_ref().unwrap_or(&prev.p);
         let mut predicted = prev.p;
         let propagate = |force_rate: f64, predicted: &mut SMatrix<f64, NX, NX>| {
             let mut q = noise * dt;
             for k in 0..NF {
                 q[Self::IF + k] += force_rate * force_rate * dt;
             }
-            process::propagate_covariance::<NV, NX>(&phi, &prev.p, &q, predicted);
+            process::propagate_covariance::<NV, NX>(&phi, prior, &q, predicted);
         };
         propagate(0.0, &mut predicted);
         let dq = crate::manifold::difference::<G, NQ, NV, NU, NF>(&x.q, &q);
@@ -334,15 +411,24 @@ impl<
         // the force gets the jump rate over this interval, and the filter
         // (and the smoother, which records this prediction) follow the jump
         // at once instead of at the random walk's pace.
-        let arm_nis = self.mean_nis(&predicted, &dq, &(v - x.v));
-        let calm = if arm_nis < JUMP_CALM_NIS { prev.calm + 1 } else { 0 };
+        // A sample that measures no arm channel (an IMU reading between two
+        // encoder readings) says nothing about a jump: the counts stay.
+        let arm_nis = self.mean_nis(&predicted, &dq, &(v - x.v), fresh);
+        let calm = match arm_nis {
+            Some(nis) if nis < JUMP_CALM_NIS => prev.calm + 1,
+            Some(_) => 0,
+            None => prev.calm,
+        };
+        let arm_nis = arm_nis.unwrap_or(0.0);
         let starts = prev.calm >= JUMP_CALM_SAMPLES;
         let in_event = prev.event > 0 && prev.event < JUMP_EVENT_SAMPLES;
         let jump = self.settings.jump_force_rate > 0.0 && arm_nis > self.settings.jump_nis && (starts || in_event);
         if jump {
             propagate(self.settings.jump_force_rate, &mut predicted);
         }
-        let event = if in_event {
+        let event = if !fresh.any_state() {
+            prev.event
+        } else if in_event {
             prev.event + 1
         } else if jump {
             1
@@ -360,14 +446,14 @@ impl<
         let mut channels = 0usize;
         for i in 0..NV {
             let sigma = self.settings.sigma_q[i];
-            if sigma.is_finite() {
+            if sigma.is_finite() && fresh.q[i] {
                 nis_sum += update::unit_update(&mut predicted, &mut dx, i, dq[i], sigma * sigma);
                 channels += 1;
             }
         }
         for i in 0..NV {
             let sigma = self.settings.sigma_v[i];
-            if sigma.is_finite() {
+            if sigma.is_finite() && fresh.v[i] {
                 let residual = v[i] - x.v[i];
                 nis_sum += update::unit_update(&mut predicted, &mut dx, Self::IV + i, residual, sigma * sigma);
                 channels += 1;
@@ -381,7 +467,8 @@ impl<
             for k in 0..NF {
                 let row = rows.row(k).transpose();
                 let residual = a[k] - h[k] - row.dot(&dx);
-                nis_sum += update::dense_update(&mut predicted, &mut dx, &row, residual, sigma * sigma);
+                let r = sigma * sigma + fresh.accelerometer_extra_variance.max(0.0);
+                nis_sum += update::dense_update(&mut predicted, &mut dx, &row, residual, r);
                 channels += 1;
             }
             linalg::symmetrize(&mut predicted);
@@ -438,22 +525,32 @@ impl<
     /// innovation^2 / (P_ii + r), each channel on its own at the prediction.
     /// The arm's channels only: an end-effector impact shakes the joints,
     /// while a thrust-model error (a rotor lag) shows in the base's.
-    fn mean_nis(&self, p: &SMatrix<f64, NX, NX>, dq: &SVector<f64, NV>, dv: &SVector<f64, NV>) -> f64 {
-        let (mut sum, mut n) = (0.0, 0usize);
+    fn mean_nis(
+        &self,
+        p: &SMatrix<f64, NX, NX>,
+        dq: &SVector<f64, NV>,
+        dv: &SVector<f64, NV>,
+        fresh: &Fresh<NV>,
+    ) -> Option<f64> {
+        let (mut sum, mut n, mut configured) = (0.0, 0usize, 0usize);
         for i in G::BASE_VELOCITIES..NV {
-            for (sigma, residual, index) in
-                [(self.settings.sigma_q[i], dq[i], i), (self.settings.sigma_v[i], dv[i], Self::IV + i)]
-            {
+            for (sigma, residual, index, now) in [
+                (self.settings.sigma_q[i], dq[i], i, fresh.q[i]),
+                (self.settings.sigma_v[i], dv[i], Self::IV + i, fresh.v[i]),
+            ] {
                 if sigma.is_finite() {
-                    sum += residual * residual / (p[(index, index)] + sigma * sigma);
-                    n += 1;
+                    configured += 1;
+                    if now {
+                        sum += residual * residual / (p[(index, index)] + sigma * sigma);
+                        n += 1;
+                    }
                 }
             }
         }
-        if n == 0 {
-            0.0
-        } else {
-            sum / n as f64
+        match (configured, n) {
+            (0, _) => Some(0.0), // no arm channel at all: always calm, as ever
+            (_, 0) => None,
+            _ => Some(sum / n as f64),
         }
     }
 
@@ -543,6 +640,23 @@ pub trait KalmanFilter<
 
     /// Replaces the model, keeping the state.
     fn set_model(&mut self, model: Model<G, NQ, NV, NU, NF>);
+
+    /// See [`KalmanEstimator::update_fresh`].
+    fn update_fresh(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
+        u: &SVector<f64, NU>,
+        acc: Option<&SVector<f64, NF>>,
+        fresh: &Fresh<NV>,
+    ) -> Result<Option<&Estimate<NF>>, Error>;
+
+    /// See [`KalmanEstimator::thrust_scale`].
+    fn thrust_scale(&self) -> f64;
+
+    /// See [`KalmanEstimator::state_std`].
+    fn state_std(&self) -> (SVector<f64, NV>, SVector<f64, NV>);
 }
 
 impl<
@@ -564,5 +678,25 @@ impl<
 
     fn set_model(&mut self, model: Model<G, NQ, NV, NU, NF>) {
         self.model = model;
+    }
+
+    fn update_fresh(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
+        u: &SVector<f64, NU>,
+        acc: Option<&SVector<f64, NF>>,
+        fresh: &Fresh<NV>,
+    ) -> Result<Option<&Estimate<NF>>, Error> {
+        KalmanEstimator::update_fresh(self, t, q, v, u, acc, fresh)
+    }
+
+    fn thrust_scale(&self) -> f64 {
+        KalmanEstimator::thrust_scale(self)
+    }
+
+    fn state_std(&self) -> (SVector<f64, NV>, SVector<f64, NV>) {
+        KalmanEstimator::state_std(self)
     }
 }

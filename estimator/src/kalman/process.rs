@@ -21,6 +21,10 @@ pub(crate) struct Linearization<const NV: usize, const NF: usize> {
     pub(crate) f_vs: SVector<f64, NV>,
     /// J_EE at the state (its Gram matrix conditions the force).
     pub(crate) j_ee: SMatrix<f64, NF, NV>,
+    /// Column s, for each position-controlled joint's speed s: how every
+    /// speed's v' moves per unit of that servo's acceleration (1 at s,
+    /// -M_rr^-1 M_rs on the known rows); zero columns elsewhere.
+    pub(crate) servo_directions: SMatrix<f64, NV, NV>,
 }
 
 /// The process model and its Jacobians at (q, v) with input u (thrusts
@@ -49,15 +53,19 @@ pub(crate) fn linearize<
             scaled[i] *= s;
         }
     }
-    let (mut vd, mut m, mut dr_dq, mut dr_dv, mut j_ee, mut thrust) = (
+    let (mut vd, mut m, mut dr_dq, mut dr_dv, mut j_ee, mut thrust, mut coupling) = (
         SVector::<f64, NV>::zeros(),
         SMatrix::<f64, NV, NV>::zeros(),
         SMatrix::<f64, NV, NV>::zeros(),
         SMatrix::<f64, NV, NV>::zeros(),
         SMatrix::<f64, NF, NV>::zeros(),
         SVector::<f64, NV>::zeros(),
+        SMatrix::<f64, NV, NV>::zeros(),
     );
-    G::function(FunctionId::FilterModel).call(
+    let function = G::function(FunctionId::FilterModel);
+    // NV x NV with servos, empty without (the table says which).
+    let coupling_len = function.output_sizes[6].min(NV * NV);
+    function.call(
         work,
         [q.as_slice(), v.as_slice(), scaled.as_slice(), f.as_slice(), model.params().as_slice()],
         [
@@ -67,6 +75,7 @@ pub(crate) fn linearize<
             dr_dv.as_mut_slice(),
             j_ee.as_mut_slice(),
             thrust.as_mut_slice(),
+            &mut coupling.as_mut_slice()[..coupling_len],
         ],
     )?;
     validate::result("filter_model", vd.as_slice())?;
@@ -82,6 +91,13 @@ pub(crate) fn linearize<
     rhs.fixed_view_mut::<NF, NV>(2 * NV, 0).copy_from(&j_ee);
     rhs.fixed_view_mut::<1, NV>(2 * NV + NF, 0).copy_from(&(thrust / s).transpose());
     solve_transposed(&chol.l(), &mut rhs);
+    let mut servo_directions = SMatrix::<f64, NV, NV>::zeros();
+    for s in (0..NV).filter(|&s| !G::ESTIMATE_ROWS[s]) {
+        // M_f has the identity on the servo rows: its solve gives M_rr^-1 M_rs.
+        let mut direction = -chol.solve(&coupling.column(s).into_owned());
+        direction[s] = 1.0;
+        servo_directions.set_column(s, &direction);
+    }
     Ok(Linearization {
         vd,
         f_vq: rhs.fixed_view::<NV, NV>(0, 0).transpose(),
@@ -89,6 +105,7 @@ pub(crate) fn linearize<
         f_vf: rhs.fixed_view::<NF, NV>(2 * NV, 0).transpose(),
         f_vs: rhs.fixed_view::<1, NV>(2 * NV + NF, 0).transpose(),
         j_ee,
+        servo_directions,
     })
 }
 
@@ -193,13 +210,15 @@ pub(crate) fn propagate_covariance<const NV: usize, const NX: usize>(
     mirror_lower_columns(out, 2 * NV);
 }
 
-/// Diagonal of the continuous process noise (per second).
+/// Diagonal of the continuous process noise (per second). A servo's speed
+/// has none here: its noise is [`servo_noise`], along its direction.
 pub(crate) fn process_noise<const NV: usize, const NF: usize, const NX: usize>(
     s: &KalmanSettings<NV>,
     with_accelerometer: bool,
+    known_rows: &[bool; NV],
 ) -> SVector<f64, NX> {
     let mut n = SVector::<f64, NX>::zeros();
-    for i in 0..NV {
+    for i in (0..NV).filter(|&i| known_rows[i]) {
         n[Layout::<NV, NF>::V + i] = s.acceleration_noise[i] * s.acceleration_noise[i];
     }
     for k in 0..NF {
@@ -212,4 +231,23 @@ pub(crate) fn process_noise<const NV: usize, const NF: usize, const NX: usize>(
         n[Layout::<NV, NF>::S] = s.thrust_scale_rate * s.thrust_scale_rate;
     }
     n
+}
+
+/// The speeds' process noise over `dt` from the servos' unknown
+/// accelerations: sum over servos s of sigma_s^2 dt g_s g_s^T, g_s the
+/// servo's direction (its own speed and the reaction on the others), so
+/// that the filter can explain the base's reaction to a moving arm instead
+/// of reading it as a force.
+pub(crate) fn servo_noise<const NV: usize, const NF: usize>(
+    s: &KalmanSettings<NV>,
+    lin: &Linearization<NV, NF>,
+    known_rows: &[bool; NV],
+    dt: f64,
+) -> SMatrix<f64, NV, NV> {
+    let mut e = SMatrix::<f64, NV, NV>::zeros();
+    for i in (0..NV).filter(|&i| !known_rows[i]) {
+        let g = lin.servo_directions.column(i);
+        e += g * g.transpose() * (s.acceleration_noise[i] * s.acceleration_noise[i] * dt);
+    }
+    e
 }

@@ -46,6 +46,12 @@ pub struct KalmanSettings<const NV: usize> {
     pub initial_bias_std: f64,
 }
 
+/// Process noise density on a position-controlled joint's v'
+/// [(rad/s^2)/sqrt(Hz)]: the filter does not know the servo's torque, so
+/// it holds the servo's rate and lets its encoder move it (a random walk
+/// of the rate: 0.4 rad/s of spread after a 24 Hz encoder's 42 ms).
+pub const SERVO_ACCELERATION_NOISE: f64 = 2.0;
+
 impl<const NV: usize> KalmanSettings<NV> {
     /// The defaults for model `G`: the realistic sensor set of the
     /// project's study (motion capture and encoders: base position 0.5 mm,
@@ -55,7 +61,8 @@ impl<const NV: usize> KalmanSettings<NV> {
     /// starts in free flight, as the observer does); process noise 0.0025
     /// m/s^2, 0.025 rad/s^2 and 0.25 rad/s^2 per sqrt(Hz) on base
     /// translation, base rotation and joints; thrust-scale estimation off
-    /// (rate 0.02/sqrt(s), prior 0.2 when on); accelerometer bias rate
+    /// (rate 0.02/sqrt(s), prior 0.2 when on); a position-controlled joint's
+    /// rate a random walk of [`SERVO_ACCELERATION_NOISE`]; accelerometer bias rate
     /// 0.002 (m/s^2)/sqrt(s), prior 0.3 m/s^2. The force rate and the
     /// prior were chosen on the planar wall study at realistic noise
     /// (`docs/estimators.md`): a faster force model follows contact sooner
@@ -75,7 +82,13 @@ impl<const NV: usize> KalmanSettings<NV> {
             force_rate: 0.05,
             jump_force_rate: 300.0,
             jump_nis: 9.0,
-            acceleration_noise: per_kind(0.0025, 0.025, 0.25),
+            acceleration_noise: SVector::from_fn(|i, _| {
+                if G::ESTIMATE_ROWS[i] {
+                    per_kind(0.0025, 0.025, 0.25)[i]
+                } else {
+                    SERVO_ACCELERATION_NOISE
+                }
+            }),
             estimate_thrust_scale: false,
             thrust_scale_rate: 0.02,
             bias_rate: 2e-3,

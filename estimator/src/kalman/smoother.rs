@@ -179,8 +179,15 @@ fn smooth<
     steps.try_reserve_exact(n).map_err(too_large)?;
     for (index, sample) in samples.iter().enumerate() {
         let mut recorder = GainRecorder { step: None };
-        let estimate = match filter.step(sample.t, &sample.q, &sample.v, &sample.u, sample.acc.as_ref(), &mut recorder)
-        {
+        let estimate = match filter.step(
+            sample.t,
+            &sample.q,
+            &sample.v,
+            &sample.u,
+            sample.acc.as_ref(),
+            &super::Fresh::all(sample.acc.is_some()),
+            &mut recorder,
+        ) {
             Ok(e) => e.copied(),
             // A divergence restarts the filter there, and so does a jump of
             // the clock (a pause of the log): a new segment starts at this
@@ -194,7 +201,15 @@ fn smooth<
                 filter.reset();
                 recorder.step = None;
                 filter
-                    .step(sample.t, &sample.q, &sample.v, &sample.u, sample.acc.as_ref(), &mut recorder)
+                    .step(
+                        sample.t,
+                        &sample.q,
+                        &sample.v,
+                        &sample.u,
+                        sample.acc.as_ref(),
+                        &super::Fresh::all(sample.acc.is_some()),
+                        &mut recorder,
+                    )
                     .map_err(|error| SampleError { sample: index, error })?;
                 None
             }
