@@ -71,16 +71,25 @@ pub struct Row<const NF: usize> {
     pub sigma_min: f64,
     /// Whether every force direction was resolved (None without an estimate).
     pub resolved: Option<bool>,
+    /// The Kalman filter's thrust-scale estimate when it estimates one
+    /// (`--estimate-thrust-scale`); NaN otherwise.
+    pub thrust_scale: f64,
 }
 
 impl<const NF: usize> Row<NF> {
-    fn empty(t: f64) -> Self {
-        Self { t, force: SVector::from_element(f64::NAN), sigma_min: f64::NAN, resolved: None }
+    pub(crate) fn empty(t: f64) -> Self {
+        Self { t, force: SVector::from_element(f64::NAN), sigma_min: f64::NAN, resolved: None, thrust_scale: f64::NAN }
     }
 
-    fn of(t: f64, e: Option<&estimator::Estimate<NF>>) -> Self {
+    pub(crate) fn of(t: f64, e: Option<&estimator::Estimate<NF>>) -> Self {
         match e {
-            Some(e) => Self { t, force: e.force, sigma_min: e.sigma_min(), resolved: Some(e.resolved()) },
+            Some(e) => Self {
+                t,
+                force: e.force,
+                sigma_min: e.sigma_min(),
+                resolved: Some(e.resolved()),
+                thrust_scale: f64::NAN,
+            },
             None => Self::empty(t),
         }
     }
@@ -219,7 +228,7 @@ pub fn replay_into<
             let restarts = estimator.restarts();
             let row = match estimator.update_with_accelerometer(s.t, &s.q, &s.v, &s.u, s.acc.as_ref()) {
                 Ok(e) => {
-                    let row = Row::of(s.t, e);
+                    let mut row = Row::of(s.t, e);
                     if e.is_none() && estimator.restarts() != restarts {
                         warn(format!(
                             "line {line}: a gap of {} s in the sample times; differencing restarts here",
@@ -227,6 +236,10 @@ pub fn replay_into<
                         ));
                     }
                     taken_t = Some(s.t);
+                    let estimated = row.resolved.is_some() && settings.kalman.estimate_thrust_scale;
+                    if let (AnyEstimator::Kalman(k), true) = (&estimator, estimated) {
+                        row.thrust_scale = estimator::KalmanFilter::thrust_scale(k);
+                    }
                     Some(row)
                 }
                 Err(e @ Error::FilterDiverged { .. }) => {
@@ -394,19 +407,31 @@ pub struct EstimateWriter<W: Write> {
 impl<W: Write> EstimateWriter<W> {
     /// A writer of rows with force axes `axes`; writes the header.
     pub fn new<const NF: usize>(out: W, axes: &[&str; NF]) -> Result<Self, csv::Error> {
+        Self::with_extra(out, axes, &[])
+    }
+
+    /// A writer whose rows carry `extra` columns after `resolved`.
+    pub fn with_extra<const NF: usize>(out: W, axes: &[&str; NF], extra: &[String]) -> Result<Self, csv::Error> {
         let mut csv = csv::Writer::from_writer(out);
         let mut header = vec!["t".to_string()];
         header.extend(axes.iter().map(|a| a.to_string()));
         header.push("sigma_min".into());
         header.push("resolved".into());
+        header.extend(extra.iter().cloned());
         csv.write_record(&header)?;
         Ok(Self { csv, numbers: crate::format::Numbers::default() })
     }
 
     /// One row.
     pub fn row<const NF: usize>(&mut self, row: &Row<NF>) -> Result<(), csv::Error> {
+        self.row_with(row, &[])
+    }
+
+    /// One row with its extra values.
+    pub fn row_with<const NF: usize>(&mut self, row: &Row<NF>, extra: &[f64]) -> Result<(), csv::Error> {
         let resolved = row.resolved.map_or(f64::NAN, |r| f64::from(u8::from(r)));
-        for v in std::iter::once(row.t).chain(row.force.iter().copied()).chain([row.sigma_min, resolved]) {
+        let fixed = std::iter::once(row.t).chain(row.force.iter().copied()).chain([row.sigma_min, resolved]);
+        for v in fixed.chain(extra.iter().copied()) {
             self.csv.write_field(self.numbers.format(v))?;
         }
         self.csv.write_record(std::iter::empty::<&[u8]>())
