@@ -14,6 +14,7 @@
 
 pub mod control;
 pub mod estimators;
+pub mod export;
 pub mod integrate;
 pub mod log;
 pub mod params;

@@ -233,6 +233,26 @@ pub fn check<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize
         }
     }
     let truth = perturbed(&model, &error).map_err(|e| c.err("model_error", e))?;
+    let rate = |key: &str, value: Option<f64>| -> Result<f64, String> {
+        match value {
+            None => Ok(control_rate),
+            Some(r) if r.is_finite() && r > 0.0 && r <= control_rate => Ok(r),
+            Some(r) => Err(c.err(
+                &format!("rates.{key}"),
+                format!(
+                    "must be in (0, control_rate = {control_rate}] Hz (a sensor samples the simulated steps), got {r}"
+                ),
+            )),
+        }
+    };
+    let r = file.rates;
+    let rates = super::Rates {
+        position: rate("position", r.position)?,
+        attitude: rate("attitude", r.attitude)?,
+        imu: rate("imu", r.imu)?,
+        motors: rate("motors", r.motors)?,
+        encoders: rate("encoders", r.encoders)?,
+    };
 
     Ok(Scenario {
         name: source.name.clone(),
@@ -255,6 +275,7 @@ pub fn check<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize
         model,
         truth,
         model_error: error,
+        rates,
     })
 }
 

@@ -12,6 +12,7 @@ use serde::Deserialize;
 pub const BUILTIN: &[(&str, &str)] = &[
     ("wall", include_str!("../../../scenarios/wall.toml")),
     ("wall3d", include_str!("../../../scenarios/wall3d.toml")),
+    ("wall3d_px4", include_str!("../../../scenarios/wall3d_px4.toml")),
 ];
 
 /// The largest scenario file read [bytes].
@@ -60,6 +61,26 @@ pub struct ScenarioFile {
     /// Model parameter overrides by name, for the simulated truth and the estimators alike.
     #[serde(default)]
     pub params: BTreeMap<String, f64>,
+    /// The rate of each sensor in the flight-stack logs (`--format ulog|mcap`).
+    #[serde(default)]
+    pub rates: RatesFile,
+}
+
+/// `[rates]`: each sensor's rate in the ULog and MCAP logs [Hz], at most
+/// the control rate (default: the control rate, one sample per step).
+#[derive(Debug, Default, Deserialize, Clone, Copy, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RatesFile {
+    /// Base position and velocity (`vehicle_local_position`, `vehicle_odometry`).
+    pub position: Option<f64>,
+    /// Attitude (`vehicle_attitude`).
+    pub attitude: Option<f64>,
+    /// The IMU: body rates and accelerometer (`vehicle_angular_velocity`, `sensor_combined`).
+    pub imu: Option<f64>,
+    /// Motor commands and tendon tensions (`actuator_motors`, the tension topic).
+    pub motors: Option<f64>,
+    /// Joint encoders, angles and rates (the joint-state topic).
+    pub encoders: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

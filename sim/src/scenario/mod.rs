@@ -91,6 +91,23 @@ pub struct Scenario<
     pub truth: Model<G, NQ, NV, NU, NF>,
     /// The relative errors between truth and model.
     pub model_error: ModelErrorFile,
+    /// Each sensor's rate in the flight-stack logs [Hz] (checked: in (0, control_rate]).
+    pub rates: Rates,
+}
+
+/// Each sensor's rate in the flight-stack logs [Hz].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rates {
+    /// Base position and velocity.
+    pub position: f64,
+    /// Attitude.
+    pub attitude: f64,
+    /// Body rates and accelerometer.
+    pub imu: f64,
+    /// Motor commands and tendon tensions.
+    pub motors: f64,
+    /// Joint angles and rates.
+    pub encoders: f64,
 }
 
 impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
