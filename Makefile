@@ -4,15 +4,19 @@
 #   make codegen           regenerate generated/, the model features of estimator/Cargo.toml
 #                          and capi/include/am.h from codegen/models/*.toml
 #   make check-generated   fail if any of them is stale (AM_OVERWRITE_GENERATED=1 rewrites generated/)
-#   make test              every test: the Rust workspace and the code generator
+#   make test              every test: the code generator, the Rust workspace, and the flight-log
+#                          cross-checks against pyulog and mcap-ros2-support
 
 PYTHON ?= python3
 VENV := codegen/.venv
 VENV_PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# The flight-log cross-checks' pins, installed into the same environment.
+LOGS_REQUIREMENTS := cli/tests/python/requirements.txt
+LOGS_STAMP := $(VENV)/.installed-logs
 AMGEN := cd codegen && ../$(VENV_PY) -m amgen
 
-.PHONY: codegen check-generated test test-codegen venv clean-venv
+.PHONY: codegen check-generated test test-codegen test-rust test-logs venv clean-venv
 
 # The header writer needs no generated C (it builds the estimator with no model).
 HEADER := cargo run --quiet --release -p am-header --
@@ -25,8 +29,14 @@ check-generated: $(STAMP)
 	$(AMGEN) check
 	$(HEADER) --check
 
-test: test-codegen
+test: test-codegen test-rust test-logs
+
+test-rust:
 	cargo test --workspace --release
+
+# Needs target/release/am, which test-rust builds.
+test-logs: $(LOGS_STAMP) test-rust
+	AM=target/release/am $(VENV_PY) -m unittest discover -s cli/tests/python -t cli/tests/python
 
 test-codegen: $(STAMP)
 	cd codegen && ../$(VENV_PY) -m unittest discover -s tests -t .
@@ -38,6 +48,10 @@ $(STAMP): codegen/requirements.txt
 	rm -rf $(VENV)
 	$(PYTHON) -m venv $(VENV)
 	$(VENV_PY) -m pip install --quiet --disable-pip-version-check -r codegen/requirements.txt
+	touch $@
+
+$(LOGS_STAMP): $(STAMP) $(LOGS_REQUIREMENTS)
+	$(VENV_PY) -m pip install --quiet --disable-pip-version-check -r $(LOGS_REQUIREMENTS)
 	touch $@
 
 clean-venv:

@@ -12,6 +12,7 @@ use am_cli::commands::simulate::sim_model;
 use am_cli::commands::study::study_model;
 use am_cli::commands::terms::terms_model;
 use am_cli::commands::verify::verify_model;
+use am_cli::output;
 use clap::{Parser, Subcommand};
 use estimator::{Method, Resolution};
 use sim::scenario;
@@ -65,9 +66,17 @@ enum Command {
         kalman: KalmanArgs,
         #[command(flatten)]
         params: ParamArgs,
-        /// Log with columns t, the coordinates, the speeds and the inputs (by name); `-` for stdin.
+        /// The log: a CSV with columns t, the coordinates, the speeds and the inputs (by name;
+        /// `-` for stdin), a PX4 ULog or a rosbag2 MCAP (the format is read from the file's first bytes).
         #[arg(long)]
         input: PathBuf,
+        /// How a ULog or MCAP log feeds the model: a preset (px4, px4-ros2) or a TOML map file
+        /// (docs/logs.md); default px4 for a ULog, px4-ros2 for an MCAP.
+        #[arg(long)]
+        map: Option<String>,
+        /// Output rate of a ULog or MCAP replay [Hz] (default: the fastest state channel's samples).
+        #[arg(long)]
+        rate: Option<f64>,
         /// Output CSV: t, the force components, sigma_min, resolved.
         #[arg(long)]
         out: PathBuf,
@@ -92,6 +101,10 @@ enum Command {
         /// Directory for the log, figures and summary.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        /// Also write the log as a PX4 ULog or a rosbag2 MCAP, each sensor at the scenario's
+        /// [rates] (comma-separated; the CSV is always written).
+        #[arg(long, value_enum, value_delimiter = ',', default_value = "csv")]
+        format: Vec<output::LogFormat>,
         #[command(flatten)]
         params: ParamArgs,
     },
@@ -128,6 +141,8 @@ fn run(cli: Cli) -> Result<bool, String> {
             kalman,
             params,
             input,
+            map,
+            rate,
             out,
         } => {
             let resolution = Resolution { generalized_force_noise, force_noise };
@@ -146,6 +161,8 @@ fn run(cli: Cli) -> Result<bool, String> {
                 resolution,
                 overrides: params.overrides()?,
                 input: &input,
+                map: &map,
+                rate,
                 out: &out,
             };
             estimator::with_model!(model.as_str(), estimate_model(&args)).ok_or_else(|| unknown(&model))?
@@ -158,12 +175,12 @@ fn run(cli: Cli) -> Result<bool, String> {
             estimator::with_model!(model.as_str(), study_model(&source, file, &overrides, seeds as usize, &out))
                 .ok_or_else(|| format!("{}: model: {}", source.origin, unknown(&model)))?
         }
-        Command::Sim { scenario, out, params } => {
+        Command::Sim { scenario, out, format, params } => {
             let overrides = params.overrides()?;
             let source = scenario::Source::load(&scenario)?;
             let file = source.parse()?;
             let model = file.model.clone();
-            estimator::with_model!(model.as_str(), sim_model(&source, file, &overrides, &out))
+            estimator::with_model!(model.as_str(), sim_model(&source, file, &overrides, &out, &format))
                 .ok_or_else(|| format!("{}: model: {}", source.origin, unknown(&model)))?
         }
     }

@@ -28,9 +28,14 @@ pub fn write_all<
     run: &Run<NQ, NV, NU, NF>,
     summary: &Summary,
     out: &Path,
+    formats: &[LogFormat],
 ) -> Result<Vec<PathBuf>, String> {
     fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
     let stem = out.join(&scenario.name);
+    let mut flight_logs = Vec::new();
+    if formats.iter().any(|f| *f != LogFormat::Csv) {
+        flight_logs = flight_stack_logs(scenario, run, &stem, formats)?;
+    }
     let csv_path = stem.with_extension("csv");
     atomic::publish(&csv_path, |tmp| {
         let file = fs::File::create(tmp)?;
@@ -50,5 +55,71 @@ pub fn write_all<
     let json_path = out.join(format!("{}_summary.json", scenario.name));
     let json = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())? + "\n";
     atomic::write(&json_path, json.as_bytes()).map_err(|e| format!("{}: {e}", json_path.display()))?;
-    Ok(vec![csv_path, stem.with_extension("png"), stem.with_extension("svg"), json_path])
+    let mut written = vec![csv_path, stem.with_extension("png"), stem.with_extension("svg"), json_path];
+    written.extend(flight_logs);
+    Ok(written)
+}
+
+/// A format `am sim --format` writes the log in (the CSV is always written).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogFormat {
+    /// The CSV with the truth and every estimate.
+    Csv,
+    /// A PX4 ULog (`<scenario>.ulg`), each sensor at the scenario's `[rates]`.
+    Ulog,
+    /// A rosbag2 MCAP (`<scenario>.mcap`), the px4_msgs topics under /fmu/out/.
+    Mcap,
+}
+
+/// The ULog and MCAP logs and the parameters a replay needs
+/// (`<scenario>_replay.toml`: each rotor's thrust_scale, its full thrust).
+fn flight_stack_logs<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    scenario: &Scenario<G, NQ, NV, NU, NF>,
+    run: &Run<NQ, NV, NU, NF>,
+    stem: &Path,
+    formats: &[LogFormat],
+) -> Result<Vec<PathBuf>, String> {
+    use sim::export::{self, Odometry};
+    let mut written = Vec::new();
+    for format in formats {
+        let (ext, odometry) = match format {
+            LogFormat::Csv => continue,
+            LogFormat::Ulog => ("ulg", Odometry::LocalPosition),
+            LogFormat::Mcap => ("mcap", Odometry::Odometry),
+        };
+        let log = export::px4_log(run, &scenario.model, scenario.control_rate, &scenario.rates, odometry)
+            .map_err(|e| format!("--format {ext}: {e}"))?;
+        let path = stem.with_extension(ext);
+        atomic::publish(&path, |tmp| {
+            let file = fs::File::create(tmp)?;
+            match format {
+                LogFormat::Ulog => export::ulog::write(&log, file),
+                _ => export::mcap::write(&log, file),
+            }
+        })
+        .map_err(|e: io::Error| format!("{}: {e}", path.display()))?;
+        written.push(path);
+        if written.len() == 1 {
+            let params = stem.with_file_name(format!(
+                "{}_replay.toml",
+                stem.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default()
+            ));
+            let mut text = String::from(
+                "# The parameters a replay of the ULog or MCAP log needs: actuator_motors.control is each\n\
+                 # rotor's command normalised by its full thrust, so thrust_scale is that full thrust [N].\n",
+            );
+            for (name, value) in &log.thrust_scales {
+                text.push_str(&format!("{name} = {value}\n"));
+            }
+            atomic::write(&params, text.as_bytes()).map_err(|e| format!("{}: {e}", params.display()))?;
+            written.push(params);
+        }
+    }
+    Ok(written)
 }

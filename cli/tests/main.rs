@@ -5,6 +5,7 @@ mod cli_model;
 mod cli_sim;
 mod every_model;
 mod field_input;
+mod flight_logs;
 mod kalman;
 mod study;
 mod terms_input;

@@ -7,6 +7,8 @@ use std::path::Path;
 use estimator::{GeneratedModel, Method, Resolution};
 use sim::params::Overrides;
 
+use flightlog::logmap::{CompiledMap, LogMap};
+use flightlog::message::Format;
 use flightlog::replay::EstimateWriter;
 
 use crate::args::KalmanArgs;
@@ -30,6 +32,10 @@ pub struct EstimateArgs<'a> {
     pub overrides: Overrides,
     /// The log (`-`: stdin).
     pub input: &'a Path,
+    /// The log map (`--map`): a preset's name or a TOML file.
+    pub map: &'a Option<String>,
+    /// The output rate of a multi-rate log (`--rate`) [Hz].
+    pub rate: Option<f64>,
     /// The output CSV.
     pub out: &'a Path,
 }
@@ -61,6 +67,28 @@ pub fn estimate_model<
         estimator::EstimatorSettings { bandwidth: args.bandwidth, weights, resolution: args.resolution, kalman };
     let model = args.overrides.model::<G, NQ, NV, NU, NF>()?;
     let origin = args.input.display().to_string();
+    let format = if origin == "-" {
+        Format::Csv
+    } else {
+        Format::of_file(args.input).map_err(|e| format!("{origin}: cannot open: {e}"))?
+    };
+    if format != Format::Csv || args.map.is_some() {
+        if origin == "-" {
+            return Err("--map: a mapped log is read from a file (it is read twice), not stdin".into());
+        }
+        if format == Format::Csv && args.map.as_deref().is_some_and(|m| flightlog::logmap::presets::NAMES.contains(&m))
+        {
+            return Err(format!(
+                "--map {}: {origin} is a CSV; the presets read a ULog or an MCAP bag. Give a map file whose \
+                 topics are `csv`, or no map for a CSV with the model's column names",
+                args.map.as_deref().unwrap_or("")
+            ));
+        }
+        return flight_log(args, model, &settings, format);
+    }
+    if args.rate.is_some() {
+        return Err(format!("--rate: {origin} is a uniform-rate CSV, estimated at its own rows (or give a --map)"));
+    }
     let reader: Box<dyn std::io::Read> = if origin == "-" {
         Box::new(io::stdin().lock())
     } else {
@@ -68,8 +96,11 @@ pub fn estimate_model<
     };
     // Decided before anything is read: the output never replaces the log.
     let mut out = flightlog::output::Stream::open(args.out, &[args.input])?;
-    let mut writer =
-        EstimateWriter::new(out.writer(), &G::FORCE_AXES).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    // The filter's thrust-scale estimate is a column when it is estimated.
+    let thrust_scale = args.method == estimator::Method::Kalman && settings.kalman.estimate_thrust_scale;
+    let extra: Vec<String> = if thrust_scale { vec!["thrust_scale".into()] } else { Vec::new() };
+    let mut writer = EstimateWriter::with_extra(out.writer(), &G::FORCE_AXES, &extra)
+        .map_err(|e| format!("{}: {e}", args.out.display()))?;
     let mut warnings = 0usize;
     let replayed = flightlog::replay::replay_into(
         model,
@@ -77,22 +108,101 @@ pub fn estimate_model<
         &settings,
         &flightlog::replay::Limits::default(),
         io::BufReader::new(reader),
-        &mut |row| writer.row(row).map_err(io::Error::other),
-        &mut |w| {
-            warnings += 1;
-            if warnings <= MAX_WARNINGS_SHOWN {
-                eprintln!("{origin}: warning: {w}");
-            }
+        &mut |row| {
+            let values = [row.thrust_scale];
+            writer.row_with(row, if thrust_scale { &values } else { &[] }).map_err(io::Error::other)
         },
+        &mut |w| warn(&origin, &mut warnings, w),
     );
+    let rows = conclude(args, &origin, replayed, writer, warnings)?;
+    out.commit().map_err(|e| format!("{}: {e}", args.out.display()))?;
+    eprintln!("{origin}: {rows} rows, {} estimate, written to {}", args.method.name(), args.out.display());
+    Ok(true)
+}
+
+/// A flight-stack log (ULog, MCAP): indexed, mapped, checked against the
+/// model, and replayed sensor by sensor.
+fn flight_log<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    args: &EstimateArgs<'_>,
+    model: estimator::Model<G, NQ, NV, NU, NF>,
+    settings: &estimator::EstimatorSettings<NV>,
+    format: Format,
+) -> Result<bool, String> {
+    let origin = args.input.display().to_string();
+    let (index, damaged) = flightlog::source::scan(args.input, format)?;
+    let map_name = args.map.clone().unwrap_or_else(|| flightlog::source::default_preset(format).to_string());
+    let map = match flightlog::logmap::presets::preset::<G, NQ, NV, NU, NF>(&map_name) {
+        Some(map) => map,
+        None => {
+            let text = std::fs::read_to_string(&map_name).map_err(|e| {
+                format!(
+                    "--map {map_name}: neither a preset ({}) nor a readable file: {e}",
+                    flightlog::logmap::presets::NAMES.join(", ")
+                )
+            })?;
+            LogMap::from_toml(&text, &map_name)?
+        }
+    };
+    let mut compiled =
+        CompiledMap::compile::<G, NQ, NV, NU, NF>(&map, &index, &format!("{origin} with map {map_name}"))
+            .map_err(|problems| problems.join("\n"))?;
+    eprintln!("{origin}: {} log, map {map_name}", format.name());
+    for note in &compiled.notes {
+        eprintln!("{origin}: {note}");
+    }
+    if let Some(w) = &damaged {
+        eprintln!("{origin}: warning: {w}");
+    }
+    for w in flightlog::logmap::rotors::check(&model, &index) {
+        eprintln!("{origin}: warning: {w}");
+    }
+    let topics = compiled.topics().into_iter().collect();
+    let messages = flightlog::source::messages(args.input, format, &topics)?;
+    let extra = flightlog::multirate::extra_columns(&compiled, args.method, settings);
+    let mut out = flightlog::output::Stream::open(args.out, &[args.input])?;
+    let mut writer = EstimateWriter::with_extra(out.writer(), &G::FORCE_AXES, &extra)
+        .map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let mut warnings = 0usize;
+    let replayed = flightlog::multirate::replay_stream(
+        model,
+        args.method,
+        settings,
+        &flightlog::multirate::StreamOptions { rate: args.rate },
+        &mut compiled,
+        &index,
+        messages,
+        &mut |row, extra| writer.row_with(row, extra).map_err(io::Error::other),
+        &mut |w| warn(&origin, &mut warnings, w),
+    );
+    let rows = conclude(args, &origin, replayed, writer, warnings)?;
+    out.commit().map_err(|e| format!("{}: {e}", args.out.display()))?;
+    eprintln!("{origin}: {rows} rows, {} estimate, written to {}", args.method.name(), args.out.display());
+    Ok(true)
+}
+
+/// Prints a warning, up to [`MAX_WARNINGS_SHOWN`] of them, and counts it.
+fn warn(origin: &str, count: &mut usize, w: String) {
+    *count += 1;
+    if *count <= MAX_WARNINGS_SHOWN {
+        eprintln!("{origin}: warning: {w}");
+    }
+}
+
+/// A replay's end: its problems printed (the output is then not kept) or
+/// the rows flushed; the number of rows.
+fn conclude<W: io::Write>(
+    args: &EstimateArgs<'_>,
+    origin: &str,
+    replayed: Result<usize, Vec<String>>,
+    mut writer: EstimateWriter<W>,
+    warnings: usize,
+) -> Result<usize, String> {
     let rows = match replayed {
         Ok(rows) => rows,
         Err(problems) => {
             for p in &problems {
                 eprintln!("{origin}: {p}");
             }
-            drop(writer);
-            drop(out);
             return Err(format!("{origin}: {} problem(s); {} was not written", problems.len(), args.out.display()));
         }
     };
@@ -100,8 +210,5 @@ pub fn estimate_model<
         eprintln!("{origin}: {} more warning(s) not shown", warnings - MAX_WARNINGS_SHOWN);
     }
     writer.flush().map_err(|e| format!("{}: {e}", args.out.display()))?;
-    drop(writer);
-    out.commit().map_err(|e| format!("{}: {e}", args.out.display()))?;
-    eprintln!("{origin}: {rows} rows, {} estimate, written to {}", args.method.name(), args.out.display());
-    Ok(true)
+    Ok(rows)
 }

@@ -57,6 +57,7 @@ pub fn sim_model<
     file: scenario::ScenarioFile,
     overrides: &Overrides,
     out: &Path,
+    formats: &[output::LogFormat],
 ) -> Result<bool, String> {
     let scenario = scenario::check::<G, NQ, NV, NU, NF>(source, file, overrides)?;
     let mut progress = Progress::new(scenario.duration);
@@ -65,7 +66,7 @@ pub fn sim_model<
         .map_err(|e| format!("{}: {e}", source.origin))?;
     progress.bar.finish_and_clear();
     let summary = summary::summarize(&scenario.name, &run);
-    let written = output::write_all(&scenario, &run, &summary, out)?;
+    let written = output::write_all(&scenario, &run, &summary, out, formats)?;
     print!("{}", summary::table(&summary, &G::FORCE_AXES));
     println!(
         "integration: {} steps ({} rejected), {} right-hand sides, {} contact events",
