@@ -157,8 +157,44 @@ pub fn replay_into<
     warn: &mut dyn FnMut(String),
 ) -> Result<usize, Vec<String>> {
     let mut log = CsvLog::<_, G, NQ, NV, NU, NF>::open(input)?;
+    let accelerometer = log.has_accelerometer();
+    replay_samples(
+        model,
+        method,
+        settings,
+        limits,
+        accelerometer,
+        "line",
+        core::iter::from_fn(|| log.next_sample()),
+        rows,
+        warn,
+    )
+}
+
+/// Replays samples from any source (a CSV's rows, a binding's arrays)
+/// exactly as [`replay_into`] replays a CSV: `noun` names a sample's place
+/// in the messages (`line` for a file, `sample` for an array's row index),
+/// and `accelerometer` says whether the samples carry its reading.
+#[allow(clippy::too_many_arguments)] // replay_into's arguments and the source's two facts
+pub fn replay_samples<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: Model<G, NQ, NV, NU, NF>,
+    method: Method,
+    settings: &EstimatorSettings<NV>,
+    limits: &Limits,
+    accelerometer: bool,
+    noun: &'static str,
+    samples: impl Iterator<Item = Result<LogSample<NQ, NV, NU, NF>, Vec<String>>>,
+    rows: &mut dyn FnMut(&Row<NF>) -> io::Result<()>,
+    warn: &mut dyn FnMut(String),
+) -> Result<usize, Vec<String>> {
     let mut settings = *settings;
-    if !log.has_accelerometer() {
+    if !accelerometer {
         settings.kalman.sigma_acc = None;
     } else if settings.kalman.sigma_acc.is_none() {
         settings.kalman.sigma_acc = Some(default_sigma_acc());
@@ -182,7 +218,7 @@ pub fn replay_into<
     let mut taken_t: Option<f64> = None;
     // The smoother's rows are judged in time as a causal estimator judges them.
     let mut clock = estimator::timing::Clock::default();
-    while let Some(next) = log.next_sample() {
+    for next in samples {
         let s: LogSample<NQ, NV, NU, NF> = match next {
             Ok(s) => s,
             Err(mut bad) => {
@@ -193,13 +229,13 @@ pub fn replay_into<
                 continue;
             }
         };
-        let line = s.line;
+        let line = Place { noun, number: s.line };
         if !method.is_causal() {
             match smoother_screen(&model, &s, &mut clock) {
                 Screen::Take => {
                     if (held.len() + 1).saturating_mul(per_row) > limits.smoother_memory {
                         return Err(vec![format!(
-                            "line {line}: the smoother holds every row, {per_row} bytes each for {}: {} rows would \
+                            "{line}: the smoother holds every row, {per_row} bytes each for {}: {} rows would \
                              exceed its {:.3} GB; smooth a shorter stretch of the log, or use --method kalman, which streams",
                             G::NAME,
                             held.len() + 1,
@@ -208,20 +244,20 @@ pub fn replay_into<
                     }
                     if held.try_reserve(1).is_err() || held_lines.try_reserve(1).is_err() {
                         return Err(vec![format!(
-                            "line {line}: out of memory holding {} rows for the smoother",
+                            "{line}: out of memory holding {} rows for the smoother",
                             held.len()
                         )]);
                     }
                     held.push(SmootherSample { t: s.t, q: s.q, v: s.v, u: s.u, acc: s.acc });
-                    held_lines.push(line);
+                    held_lines.push(line.number);
                     taken_t = Some(s.t);
                 }
                 Screen::Warn(w) => {
-                    warn(format!("line {line}: {w}; the row has no estimate"));
+                    warn(format!("{line}: {w}; the row has no estimate"));
                     left_out.push((count, s.t));
                 }
-                Screen::Problem(p) if p.starts_with("column") => problems.push(format!("line {line}, {p}")),
-                Screen::Problem(p) => problems.push(format!("line {line}: {p}")),
+                Screen::Problem(p) if p.starts_with("column") => problems.push(format!("{line}, {p}")),
+                Screen::Problem(p) => problems.push(format!("{line}: {p}")),
             }
             count += 1;
         } else {
@@ -231,7 +267,7 @@ pub fn replay_into<
                     let mut row = Row::of(s.t, e);
                     if e.is_none() && estimator.restarts() != restarts {
                         warn(format!(
-                            "line {line}: a gap of {} s in the sample times; differencing restarts here",
+                            "{line}: a gap of {} s in the sample times; differencing restarts here",
                             s.t - taken_t.unwrap_or(s.t)
                         ));
                     }
@@ -243,30 +279,30 @@ pub fn replay_into<
                     Some(row)
                 }
                 Err(e @ Error::FilterDiverged { .. }) => {
-                    warn(format!("line {line}: {e}; it restarts at the next row"));
+                    warn(format!("{line}: {e}; it restarts at the next row"));
                     estimator.reset();
                     Some(Row::empty(s.t))
                 }
                 Err(e @ (Error::IrregularInterval { .. } | Error::Implausible { .. } | Error::TimeJump { .. })) => {
-                    warn(format!("line {line}: {e}; the row has no estimate"));
+                    warn(format!("{line}: {e}; the row has no estimate"));
                     Some(Row::empty(s.t))
                 }
                 Err(Error::TimeNotIncreasing { previous, current }) => {
                     problems.push(format!(
-                        "line {line}: t = {current} s does not follow t = {previous} s (time must increase strictly)"
+                        "{line}: t = {current} s does not follow t = {previous} s (time must increase strictly)"
                     ));
                     None
                 }
                 Err(e @ Error::QuaternionNotUnit { .. }) => {
-                    problems.push(format!("line {line}, columns {}: {e}", quaternion_columns()));
+                    problems.push(format!("{line}, columns {}: {e}", quaternion_columns()));
                     None
                 }
                 Err(Error::NegativeTension { input, value, .. }) => {
-                    problems.push(format!("line {line}, column {input}: {}", negative_tension(value)));
+                    problems.push(format!("{line}, column {input}: {}", negative_tension(value)));
                     None
                 }
                 Err(e) => {
-                    problems.push(format!("line {line}: {e}"));
+                    problems.push(format!("{line}: {e}"));
                     None
                 }
             };
@@ -290,7 +326,7 @@ pub fn replay_into<
         return Err(problems);
     }
     if !method.is_causal() {
-        smooth_rows(model, &settings, &held, &held_lines, &left_out, count, rows)?;
+        smooth_rows(model, &settings, &held, (noun, &held_lines), &left_out, count, rows)?;
     }
     Ok(count)
 }
@@ -373,14 +409,14 @@ fn smooth_rows<
     model: Model<G, NQ, NV, NU, NF>,
     settings: &EstimatorSettings<NV>,
     held: &[SmootherSample<NQ, NV, NU, NF>],
-    lines: &[u64],
+    (noun, lines): (&'static str, &[u64]),
     left_out: &[(usize, f64)],
     count: usize,
     rows: &mut dyn FnMut(&Row<NF>) -> io::Result<()>,
 ) -> Result<(), Vec<String>> {
     let estimates = G::Kalman::smooth(model, settings.kalman.settings::<G, NQ, NU, NF>(), held).map_err(|e| {
-        let line = lines.get(e.sample).copied().unwrap_or(0);
-        vec![format!("line {line}: smoother: {}", e.error)]
+        let line = Place { noun, number: lines.get(e.sample).copied().unwrap_or(0) };
+        vec![format!("{line}: smoother: {}", e.error)]
     })?;
     let (mut next_held, mut skipped) = (0usize, left_out.iter().peekable());
     let write = |e| vec![format!("writing the estimates: {e}")];
@@ -395,6 +431,19 @@ fn smooth_rows<
         next_held += 1;
     }
     Ok(())
+}
+
+/// Where a sample sits in its source, as the messages name it.
+#[derive(Clone, Copy)]
+struct Place {
+    noun: &'static str,
+    number: u64,
+}
+
+impl core::fmt::Display for Place {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{} {}", self.noun, self.number)
+    }
 }
 
 /// Writes estimate rows as CSV: `t`, the force components, `sigma_min`,

@@ -104,12 +104,15 @@ fn corrupted(origin: &str, at: u64, size: u64, e: &dyn std::fmt::Display) -> Str
 /// is corrupted (the index then covers the part before the damage).
 pub fn scan(path: &Path) -> Result<(LogIndex, Option<String>), String> {
     let origin = path.display().to_string();
-    let (parser, progress) = open(path, None)?;
+    let (mut parser, progress) = open(path, None)?;
     let (read, size) = (progress.read.clone(), progress.size);
     let mut index = LogIndex::default();
-    for message in parser {
+    loop {
+        // Where the message began: a truncation is reported there, as the
+        // second pass reports it.
+        let at = read.get();
+        let Some(message) = parser.next() else { break };
         if message.is_ok() && progress.ended.get() {
-            let at = read.get();
             return Ok((index, Some(truncated(&origin, at, size.max(at)))));
         }
         match message {

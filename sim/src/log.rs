@@ -76,32 +76,8 @@ pub fn write_csv<
     let mut row: Vec<f64> = Vec::new();
     let mut field = Numbers::default();
     let mut line: Vec<u8> = Vec::with_capacity(4096);
-    for (k, s) in run.samples.iter().enumerate() {
-        row.clear();
-        row.push(s.t);
-        row.extend(s.q.iter().chain(&s.v).chain(&s.q_measured).chain(&s.v_measured));
-        if let Some(acc) = &s.acc {
-            row.extend(acc.iter());
-        }
-        row.extend(s.u_commanded.iter().chain(&s.u_actual).chain(&s.force));
-        let mut sigma_min = f64::NAN;
-        for column in &run.estimates {
-            match column[k] {
-                Some(e) => {
-                    row.extend(e.force.iter());
-                    if sigma_min.is_nan() {
-                        sigma_min = e.sigma_min();
-                    }
-                }
-                None => row.extend(std::iter::repeat_n(f64::NAN, NF)),
-            }
-        }
-        row.extend(s.ee_position.iter().chain(&s.ee_velocity));
-        row.push(s.penetration);
-        row.push(sigma_min);
-        row.extend(
-            run.estimates.iter().map(|column| column[k].map_or(f64::NAN, |e| f64::from(u8::from(e.resolved())))),
-        );
+    for k in 0..run.samples.len() {
+        values(run, k, &mut row);
         line.clear();
         for (i, v) in row.iter().enumerate() {
             if i > 0 {
@@ -113,4 +89,38 @@ pub fn write_csv<
         w.write_all(&line)?;
     }
     w.flush()
+}
+
+/// Row `k` of the log, the values in [`header`]'s order, into `row`
+/// (cleared first): what [`write_csv`] writes and the Python package's
+/// arrays hold.
+pub fn values<const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    run: &Run<NQ, NV, NU, NF>,
+    k: usize,
+    row: &mut Vec<f64>,
+) {
+    let s = &run.samples[k];
+    row.clear();
+    row.push(s.t);
+    row.extend(s.q.iter().chain(&s.v).chain(&s.q_measured).chain(&s.v_measured));
+    if let Some(acc) = &s.acc {
+        row.extend(acc.iter());
+    }
+    row.extend(s.u_commanded.iter().chain(&s.u_actual).chain(&s.force));
+    let mut sigma_min = f64::NAN;
+    for column in &run.estimates {
+        match column[k] {
+            Some(e) => {
+                row.extend(e.force.iter());
+                if sigma_min.is_nan() {
+                    sigma_min = e.sigma_min();
+                }
+            }
+            None => row.extend(std::iter::repeat_n(f64::NAN, NF)),
+        }
+    }
+    row.extend(s.ee_position.iter().chain(&s.ee_velocity));
+    row.push(s.penetration);
+    row.push(sigma_min);
+    row.extend(run.estimates.iter().map(|column| column[k].map_or(f64::NAN, |e| f64::from(u8::from(e.resolved())))));
 }

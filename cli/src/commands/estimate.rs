@@ -7,7 +7,7 @@ use std::path::Path;
 use estimator::{GeneratedModel, Method, Resolution};
 use sim::params::Overrides;
 
-use flightlog::logmap::{CompiledMap, LogMap};
+use flightlog::logmap::CompiledMap;
 use flightlog::message::Format;
 use flightlog::replay::EstimateWriter;
 
@@ -131,18 +131,7 @@ fn flight_log<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
     let origin = args.input.display().to_string();
     let (index, damaged) = flightlog::source::scan(args.input, format)?;
     let map_name = args.map.clone().unwrap_or_else(|| flightlog::source::default_preset(format).to_string());
-    let map = match flightlog::logmap::presets::preset::<G, NQ, NV, NU, NF>(&map_name) {
-        Some(map) => map,
-        None => {
-            let text = std::fs::read_to_string(&map_name).map_err(|e| {
-                format!(
-                    "--map {map_name}: neither a preset ({}) nor a readable file: {e}",
-                    flightlog::logmap::presets::NAMES.join(", ")
-                )
-            })?;
-            LogMap::from_toml(&text, &map_name)?
-        }
-    };
+    let map = flightlog::logmap::presets::load::<G, NQ, NV, NU, NF>(&map_name)?;
     let mut compiled =
         CompiledMap::compile::<G, NQ, NV, NU, NF>(&map, &index, &format!("{origin} with map {map_name}"))
             .map_err(|problems| problems.join("\n"))?;
@@ -172,7 +161,12 @@ fn flight_log<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
         &index,
         messages,
         &mut |row, extra| writer.row_with(row, extra).map_err(io::Error::other),
-        &mut |w| warn(&origin, &mut warnings, w),
+        &mut |w| {
+            // The second pass meets the damage the first pass reported: say it once.
+            if damaged.as_ref() != Some(&w) {
+                warn(&origin, &mut warnings, w)
+            }
+        },
     );
     let rows = conclude(args, &origin, replayed, writer, warnings)?;
     out.commit().map_err(|e| format!("{}: {e}", args.out.display()))?;

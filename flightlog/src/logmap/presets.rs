@@ -54,6 +54,19 @@ fn odometry(prefix: &str, name: &str, field: &str) -> Feed {
     f
 }
 
+/// The map `name` names for model G: a preset, or else a TOML map file
+/// read and parsed (the message names both when it is neither).
+pub fn load<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    name: &str,
+) -> Result<LogMap, String> {
+    if let Some(map) = preset::<G, NQ, NV, NU, NF>(name) {
+        return Ok(map);
+    }
+    let text = std::fs::read_to_string(name)
+        .map_err(|e| format!("--map {name}: neither a preset ({}) nor a readable file: {e}", NAMES.join(", ")))?;
+    LogMap::from_toml(&text, name)
+}
+
 /// The preset `name` for model G, or None for an unknown name.
 pub fn preset<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     name: &str,
