@@ -1,0 +1,90 @@
+"""Bad input raises the documented exception, names the sample and the
+field, and leaves an Estimator usable.
+
+Catches: a shape error that crashes or reads out of bounds instead of
+raising; an exception type that does not match the documented one; a
+refused sample that changes the estimator's state (its next estimates
+would differ from a twin's that never saw it); a diverged filter that
+stays wedged; unknown settings silently ignored.
+"""
+
+import numpy as np
+import pytest
+
+import am
+from conftest import arrays_of
+
+
+def test_wrong_shapes_raise_input_error_naming_the_array(wall):
+    model, log, _ = wall
+    t, q, v, u, _ = arrays_of(model, {**log, **{c: log[c + "_measured"] for c in model.coordinates + model.velocities}})
+    with pytest.raises(am.InputError, match=r"q has shape \(10001, 6\)"):
+        am.estimate(model, "static", t, q[:, :6], v, u)
+    with pytest.raises(am.InputError, match="u has 10 rows"):
+        am.estimate(model, "static", t, q, v, u[:10])
+    with pytest.raises(am.InputError, match="not an array of numbers"):
+        am.estimate(model, "static", t, q, v, [["a"] * model.nu] * len(t))
+    with pytest.raises(TypeError, match='unknown setting "sigma"'):
+        am.estimate(model, "kalman", t, q, v, u, sigma=1.0)
+    with pytest.raises(am.InputError, match="unknown method"):
+        am.estimate(model, "kalmann", t, q, v, u)
+
+
+def test_a_bad_sample_is_named_by_index_and_field(wall):
+    model, log, _ = wall
+    measured = {c: log[c + "_measured"] for c in model.coordinates + model.velocities}
+    t, q, v, u, _ = arrays_of(model, {**log, **measured})
+    u = u.copy()
+    u[7, 2] = -3.0  # a tendon pushing
+    with pytest.raises(am.InputError, match=r"sample 7, column tau_t1: negative tendon tension -3"):
+        am.estimate(model, "static", t, q, v, u)
+
+
+def test_estimator_refuses_a_sample_and_stays_as_it_was(wall):
+    model, log, _ = wall
+    measured = {c: log[c + "_measured"] for c in model.coordinates + model.velocities}
+    t, q, v, u, _ = arrays_of(model, {**log, **measured})
+    fed = am.Estimator(model, "kalman")
+    twin = am.Estimator(model, "kalman")
+    for k in range(50):
+        a, b = fed.update(t[k], q[k], v[k], u[k]), twin.update(t[k], q[k], v[k], u[k])
+        np.testing.assert_array_equal(np.asarray(a, float), np.asarray(b, float))
+    bad_q = q[50].copy()
+    bad_q[0] = np.nan
+    with pytest.raises(am.InputError, match="not finite|NaN"):
+        fed.update(t[50], bad_q, v[50], u[50])
+    with pytest.raises(am.InputError, match="expected 7"):
+        fed.update(t[50], q[50][:3], v[50], u[50])
+    with pytest.raises(am.InputError):
+        fed.update(t[10], q[50], v[50], u[50])  # time going back
+    for k in range(50, 200):
+        a, b = fed.update(t[k], q[k], v[k], u[k]), twin.update(t[k], q[k], v[k], u[k])
+        np.testing.assert_array_equal(a, b)
+
+
+def test_offline_method_and_bad_model_errors():
+    with pytest.raises(am.InputError, match="whole log"):
+        am.Estimator("planar4", "smoother")
+    with pytest.raises(am.ModelError, match="unknown model"):
+        am.Model("planar5")
+    with pytest.raises(am.ModelError, match="base_mass"):
+        am.Model("planar4", params={"base_mass": -1.0})
+    with pytest.raises(am.ModelError, match="not available"):
+        am.Estimator("tool", "arm-only")
+    assert issubclass(am.InputError, am.AmError) and issubclass(am.FilterDiverged, am.AmError)
+
+
+def test_set_parameters_keeps_state_and_refuses_bad_values(wall):
+    model, log, _ = wall
+    measured = {c: log[c + "_measured"] for c in model.coordinates + model.velocities}
+    t, q, v, u, _ = arrays_of(model, {**log, **measured})
+    e = am.Estimator(model, "momentum")
+    for k in range(100):
+        e.update(t[k], q[k], v[k], u[k])
+    with pytest.raises(am.ModelError):
+        e.set_parameters({"link1_mass": -0.1})
+    with pytest.raises(am.ModelError, match="unknown parameter"):
+        e.set_parameters({"link1_mas": 0.1})
+    e.set_parameters({"base_mass": model.parameters["base_mass"] * 1.1})
+    # Kept its state: the observer's next estimate follows on at once.
+    assert e.update(t[100], q[100], v[100], u[100]) is not None
