@@ -88,3 +88,20 @@ def test_set_parameters_keeps_state_and_refuses_bad_values(wall):
     e.set_parameters({"base_mass": model.parameters["base_mass"] * 1.1})
     # Kept its state: the observer's next estimate follows on at once.
     assert e.update(t[100], q[100], v[100], u[100]) is not None
+
+
+def test_a_diverged_filter_raises_and_restarts_at_the_next_sample(wall):
+    model, log, _ = wall
+    t, q, v, u, _ = arrays_of(model, log)
+    e = am.Estimator(model, "kalman")
+    for k in range(100):
+        e.update(t[k], q[k], v[k], u[k])
+    # The base teleports 5 m back and forth: innovations far outside the
+    # covariance, sample after sample, until the filter gives up.
+    with pytest.raises(am.FilterDiverged, match="diverged"):
+        for k in range(100, 1000):
+            jumped = q[k].copy()
+            jumped[0] += (-1) ** k * 5.0
+            e.update(t[k], jumped, v[k], u[k])
+    assert e.update(t[k + 1], q[k + 1], v[k + 1], u[k + 1]) is None  # restarting
+    assert np.all(np.isfinite(e.update(t[k + 2], q[k + 2], v[k + 2], u[k + 2])))

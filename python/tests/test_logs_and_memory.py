@@ -62,15 +62,20 @@ def test_a_million_updates_do_not_leak(wall):
     assert grown < 4 << 20, f"RSS grew by {grown / 1e6:.1f} MB over 900k updates"
 
 
-def test_the_example_runs():
+def test_the_example_runs_and_plots(tmp_path):
     import subprocess
     import sys
 
+    pytest.importorskip("matplotlib")
+    figure = tmp_path / "replay.png"
     done = subprocess.run(
-        [sys.executable, str(ROOT / "python" / "examples" / "replay.py")], capture_output=True, text=True
+        [sys.executable, str(ROOT / "python" / "examples" / "replay.py"), "--plot", str(figure)],
+        capture_output=True,
+        text=True,
     )
     assert done.returncode == 0, done.stderr
     assert "kalman: 10001 samples" in done.stdout
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_as_frame_gives_dataframes(wall):
