@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 use am_cli::args::{method_arg, model_arg, KalmanArgs, ParamArgs};
 use am_cli::commands::estimate::{estimate_model, EstimateArgs};
+use am_cli::commands::identify::{identify_model, IdentifyArgs};
 use am_cli::commands::simulate::sim_model;
 use am_cli::commands::study::study_model;
 use am_cli::commands::terms::terms_model;
@@ -78,6 +79,37 @@ enum Command {
         #[arg(long)]
         rate: Option<f64>,
         /// Output CSV: t, the force components, sigma_min, resolved.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Fit model parameters to a flight log (CSV) by the equations of motion's residual, with
+    /// their uncertainty and what the log cannot separate; writes them as a --params file.
+    Identify {
+        #[arg(long, value_parser = model_arg())]
+        model: String,
+        /// The log: a CSV with the model's column names (as `am estimate` reads it).
+        #[arg(long)]
+        input: PathBuf,
+        /// A log map (flight-stack logs; not read by am identify yet).
+        #[arg(long)]
+        map: Option<String>,
+        /// The parameters to fit, comma-separated manifest names (e.g. base_mass,u1_thrust_scale).
+        #[arg(long, value_delimiter = ',', required = true)]
+        fit: Vec<String>,
+        /// A time range T0:T1 [s] where the contact force is zero or --known-force (repeatable;
+        /// default: the whole log).
+        #[arg(long)]
+        window: Vec<String>,
+        /// The contact force in the windows [N], world frame, comma-separated (e.g. a calibration
+        /// weight hung at the end effector: 0,-0.49); default zero.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        known_force: Option<Vec<f64>>,
+        /// Half the differentiator's window [s].
+        #[arg(long, default_value_t = identify::Settings::default().half_window)]
+        half_window: f64,
+        #[command(flatten)]
+        params: ParamArgs,
+        /// The parameter file written (`name = value` lines, read by --params).
         #[arg(long)]
         out: PathBuf,
     },
@@ -166,6 +198,22 @@ fn run(cli: Cli) -> Result<bool, String> {
                 out: &out,
             };
             estimator::with_model!(model.as_str(), estimate_model(&args)).ok_or_else(|| unknown(&model))?
+        }
+        Command::Identify { model, input, map, fit, window, known_force, half_window, params, out } => {
+            if !(half_window.is_finite() && half_window > 0.0) {
+                return Err(format!("--half-window: must be finite and positive, got {half_window}"));
+            }
+            let args = IdentifyArgs {
+                fit: &fit,
+                windows: &window,
+                known_force: &known_force,
+                half_window,
+                overrides: params.overrides()?,
+                input: &input,
+                map: &map,
+                out: &out,
+            };
+            estimator::with_model!(model.as_str(), identify_model(&args)).ok_or_else(|| unknown(&model))?
         }
         Command::Study { scenario, out, seeds, params } => {
             let overrides = params.overrides()?;

@@ -6,6 +6,7 @@ mod cli_sim;
 mod every_model;
 mod field_input;
 mod flight_logs;
+mod identify;
 mod kalman;
 mod study;
 mod terms_input;

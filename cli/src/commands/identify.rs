@@ -1,0 +1,161 @@
+//! `am identify`: the model's parameters fitted to a flight log (see the
+//! `identify` crate), the report printed, the estimates written as a
+//! parameter file that `--params` reads.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use estimator::{GeneratedModel, Parameters};
+use flightlog::csv_log::CsvLog;
+use flightlog::message::Format;
+use sim::params::Overrides;
+
+/// The most rows `am identify` holds (a 1 kHz log of 2.8 h).
+const MAX_ROWS: usize = 10_000_000;
+
+/// What `am identify` was asked for, beside the model.
+pub struct IdentifyArgs<'a> {
+    /// The parameters to fit.
+    pub fit: &'a [String],
+    /// `--window T0:T1` ranges.
+    pub windows: &'a [String],
+    /// `--known-force`.
+    pub known_force: &'a Option<Vec<f64>>,
+    /// Half the differentiator's window [s].
+    pub half_window: f64,
+    /// The starting parameters.
+    pub overrides: Overrides,
+    /// The log.
+    pub input: &'a Path,
+    /// `--map` (flight-stack logs, not read by `am identify` yet).
+    pub map: &'a Option<String>,
+    /// The parameter file written.
+    pub out: &'a Path,
+}
+
+/// `T0:T1` as seconds.
+fn window(text: &str) -> Result<(f64, f64), String> {
+    let parse = |s: &str| s.trim().parse::<f64>().ok().filter(|x| x.is_finite());
+    match text.split_once(':').map(|(a, b)| (parse(a), parse(b))) {
+        Some((Some(a), Some(b))) => Ok((a, b)),
+        _ => Err(format!("--window {text}: expected T0:T1 in seconds, e.g. 0.5:2.4")),
+    }
+}
+
+/// Fits the model `G`.
+pub fn identify_model<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    args: &IdentifyArgs<'_>,
+) -> Result<bool, String> {
+    let origin = args.input.display().to_string();
+    let model = args.overrides.model::<G, NQ, NV, NU, NF>()?;
+    let format = Format::of_file(args.input).map_err(|e| format!("{origin}: cannot open: {e}"))?;
+    if format != Format::Csv || args.map.is_some() {
+        return Err(format!(
+            "{origin}: am identify reads a CSV with the model's column names so far; replay a {} log through \
+             `am estimate` or convert it first (flight-stack logs are next)",
+            format.name()
+        ));
+    }
+    let windows = args.windows.iter().map(|w| window(w)).collect::<Result<Vec<_>, _>>()?;
+    // Decided before anything is read: the output never replaces the log.
+    let mut out = flightlog::output::Stream::open(args.out, &[args.input])?;
+    let file = std::fs::File::open(args.input).map_err(|e| format!("{origin}: cannot open: {e}"))?;
+    let mut log = CsvLog::<_, G, NQ, NV, NU, NF>::open(std::io::BufReader::new(file))
+        .map_err(|p| format!("{origin}: {}", p.join("; ")))?;
+    let mut samples = Vec::new();
+    while let Some(next) = log.next_sample() {
+        let sample = next.map_err(|p| format!("{origin}: {}", p.join("; ")))?;
+        if samples.len() >= MAX_ROWS {
+            return Err(format!("{origin}: more than {MAX_ROWS} rows; give a shorter log"));
+        }
+        samples.push(sample);
+    }
+    let settings = identify::Settings {
+        fit: args.fit.to_vec(),
+        windows,
+        known_force: args.known_force.clone(),
+        half_window: args.half_window,
+        ..identify::Settings::default()
+    };
+    let started = std::time::Instant::now();
+    let result = identify::identify(&model, &samples, &settings).map_err(|e| format!("{origin}: {e}"))?;
+    print!("{}", report::<G, NQ, NV, NU, NF>(&origin, &result, started.elapsed().as_secs_f64()));
+    // Every parameter that differs from the geometry file's: the starting
+    // overrides and the estimates, so that `--params` rebuilds this model.
+    let defaults = G::Params::default();
+    let mut text = format!("# am identify --model {} --input {origin} --fit {}\n", G::NAME, args.fit.join(","));
+    for (spec, (value, default)) in
+        G::Params::specs().iter().zip(result.params.as_slice().iter().zip(defaults.as_slice()))
+    {
+        if value != default {
+            let _ = writeln!(text, "{} = {value:?}", spec.name);
+        }
+    }
+    let io = |e: std::io::Error| format!("{}: {e}", args.out.display());
+    out.writer().write_all(text.as_bytes()).map_err(io)?;
+    out.commit().map_err(io)?;
+    println!("wrote {}", args.out.display());
+    Ok(true)
+}
+
+/// The report: the estimates, the residuals, what cannot be separated.
+fn report<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    origin: &str,
+    r: &identify::Identified<G::Params>,
+    seconds: f64,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{origin}: {} samples in {} windows, {} residual evaluations, {seconds:.2} s",
+        r.samples, r.windows, r.evaluations
+    );
+    let _ = writeln!(s, "\n{:<20} {:>14} {:>14} {:>12}  unit", "parameter", "initial", "estimate", "std");
+    for f in &r.fitted {
+        let _ = writeln!(s, "{:<20} {:>14.6e} {:>14.6e} {:>12.3e}  {}", f.name, f.initial, f.estimate, f.std, f.unit);
+    }
+    let _ = writeln!(s, "\nresidual RMS per row of the equations [N or N m, kernel-weighted]:");
+    for row in &r.rows {
+        let _ = writeln!(s, "  {:<8} {:>12.4e} -> {:>12.4e}", row.speed, row.before, row.after);
+    }
+    if r.inseparable.is_empty() {
+        let _ = writeln!(s, "\nevery fitted parameter is separated by this log");
+    }
+    for c in &r.inseparable {
+        let names: Vec<&str> = c.parameters.iter().map(|(n, _)| *n).collect();
+        let combination: Vec<String> = c.parameters.iter().map(|(n, w)| format!("{w:+.2} {n}")).collect();
+        let how = if c.relative_std.is_finite() {
+            format!("determined only to {:.0} %", 100.0 * c.relative_std)
+        } else {
+            "not determined at all".to_string()
+        };
+        let _ = writeln!(
+            s,
+            "\nnot separable: {} from this log ({} moving together, {how}): add a window where they act \
+             differently, e.g. a known weight at the end effector (--known-force), or fix all but one with --param",
+            names.join(" and "),
+            combination.join(" "),
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    //! Catches: a window parsed with its ends swapped or accepted half-written.
+    use super::window;
+
+    #[test]
+    fn windows_parse_and_bad_ones_are_named() {
+        assert_eq!(window("0.5:2.4"), Ok((0.5, 2.4)));
+        assert_eq!(window(" 1 : 3 "), Ok((1.0, 3.0)));
+        assert!(window("1-3").unwrap_err().contains("--window 1-3"));
+        assert!(window("1:inf").is_err());
+    }
+}

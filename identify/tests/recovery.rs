@@ -1,0 +1,266 @@
+//! `identify` against a known truth: simulated planar4 and spatial4
+//! flights (the true parameters the model's defaults) fitted from a
+//! deliberately wrong starting model: thrust scales -7 %, base mass +8 %,
+//! a joint's stiffness -15 %, a tendon's offset +10 %.
+//!
+//! Fails on: a residual with a wrong sign or a missing term (the fit would
+//! settle away from the truth), an acceleration or an input not weighted
+//! alike (a bias of several per cent in the thrust scales, measured before
+//! the kernel-weighted form), windows that let contact samples in, a
+//! covariance that claims more certainty than the noise allows (the truth
+//! outside two deviations), and a separability analysis that misses the
+//! mass / thrust-scale ambiguity of a hover.
+
+use estimator::{GeneratedModel, Model, Parameters};
+use flightlog::csv_log::LogSample;
+use identify::{identify, Settings};
+use sim::params::Overrides;
+use sim::scenario::{self, Source};
+
+type P4 = estimator::planar4::Planar4;
+type S4 = estimator::spatial4::Spatial4;
+
+/// The study's realistic sensor noise, for each model.
+const PLANAR_NOISE: &str = "\n[noise]\nq = [0.0005, 0.0005, 0.002, 0.00044, 0.00044, 0.00044, 0.00044]\n\
+                            v = [0.01, 0.01, 0.005, 0.05, 0.05, 0.05, 0.05]\n";
+fn spatial_noise() -> String {
+    format!(
+        "\n[noise]\nq = [0.0005, 0.0005, 0.0005, 0.002, 0.002, 0.002, {j}]\nv = [0.01, 0.01, 0.01, 0.005, 0.005, 0.005, {w}]\n",
+        j = ["0.00044"; 8].join(", "),
+        w = ["0.05"; 8].join(", ")
+    )
+}
+
+/// The samples of a scenario run as a log holds them: the sensors'
+/// readings (the truth when the scenario has no noise).
+fn flight<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    text: &str,
+) -> Vec<LogSample<NQ, NV, NU, NF>> {
+    let source = Source { name: "t".into(), origin: "test".into(), text: text.into() };
+    let file = source.parse().unwrap();
+    let scenario = scenario::check::<G, NQ, NV, NU, NF>(&source, file, &Overrides::default()).unwrap();
+    let run = sim::simulate::simulate(&scenario, &[]).unwrap();
+    run.samples
+        .iter()
+        .enumerate()
+        .map(|(k, s)| LogSample {
+            line: k as u64 + 2,
+            t: s.t,
+            q: s.q_measured,
+            v: s.v_measured,
+            u: s.u_commanded,
+            acc: None,
+        })
+        .collect()
+}
+
+/// Each estimate's error divided by its deviation.
+fn normalised_errors<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    log: &[LogSample<NQ, NV, NU, NF>],
+    changes: &[(&str, f64)],
+    window: (f64, f64),
+) -> Vec<f64> {
+    let truth = G::Params::default();
+    let out = fit::<G, NQ, NV, NU, NF>(log, changes, window);
+    out.fitted.iter().map(|f| (f.estimate - truth.get(f.name).unwrap()) / f.std).collect()
+}
+
+/// Fits `changes` from the model they make.
+fn fit<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    log: &[LogSample<NQ, NV, NU, NF>],
+    changes: &[(&str, f64)],
+    window: (f64, f64),
+) -> identify::Identified<G::Params> {
+    let mut p = G::Params::default();
+    for (name, factor) in changes {
+        p.set(name, p.get(name).unwrap() * factor).unwrap();
+    }
+    let start = Model::<G, NQ, NV, NU, NF>::new(p).unwrap();
+    let settings = Settings {
+        fit: changes.iter().map(|(n, _)| n.to_string()).collect(),
+        windows: vec![window],
+        ..Settings::default()
+    };
+    identify(&start, log, &settings).unwrap()
+}
+
+/// Fits `changes` from the model they make, and checks each estimate
+/// against the truth: within `tolerance` (relative) and, under noise,
+/// within three standard deviations (for seven estimates at once, two
+/// would fail a calibrated fit one seed in three; the calibration over
+/// seeds is `deviations_are_calibrated_over_seeds`).
+fn recovers<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    log: &[LogSample<NQ, NV, NU, NF>],
+    changes: &[(&str, f64)],
+    window: (f64, f64),
+    tolerance: f64,
+) {
+    let truth = G::Params::default();
+    let out = fit::<G, NQ, NV, NU, NF>(log, changes, window);
+    // Noise-free, what is left of the residual is the trapezoid's error,
+    // not noise: the deviations are then not the measure.
+    let noise_free = tolerance <= 0.01;
+    for f in &out.fitted {
+        let true_value = truth.get(f.name).unwrap();
+        let error = f.estimate - true_value;
+        assert!(
+            error.abs() < tolerance * true_value.abs() && (noise_free || error.abs() < 3.0 * f.std),
+            "{}: {}: {} +- {} against the truth {true_value} ({:.3} %)",
+            G::NAME,
+            f.name,
+            f.estimate,
+            f.std,
+            100.0 * error / true_value
+        );
+    }
+    for row in &out.rows {
+        assert!(row.after <= row.before, "{row:?}");
+    }
+    assert!(out.inseparable.is_empty(), "{:?}", out.inseparable);
+}
+
+const PLANAR_CHANGES: [(&str, f64); 5] = [
+    ("u1_thrust_scale", 0.93),
+    ("u2_thrust_scale", 0.93),
+    ("base_mass", 1.08),
+    ("joint1_stiffness", 0.85),
+    ("tau_t1_offset", 1.10),
+];
+
+const SPATIAL_CHANGES: [(&str, f64); 7] = [
+    ("u1_thrust_scale", 0.93),
+    ("u2_thrust_scale", 0.93),
+    ("u3_thrust_scale", 0.93),
+    ("u4_thrust_scale", 0.93),
+    ("base_mass", 1.08),
+    ("a1_stiffness", 0.85),
+    ("tau_t1_offset", 1.10),
+];
+
+/// A calibration flight: a scenario's model, arm and tendon tension with
+/// its walls taken away and four waypoints 2.5 s apart instead of its
+/// reference, so that the base accelerates, climbs and sinks and the arm
+/// swings (10 s of free flight).
+fn calibration_flight(text: &str, waypoints: [&str; 4]) -> String {
+    let text = &text[..text.find("[[walls]]").expect("a wall")];
+    let start = text.find("position = [").expect("a reference");
+    let end = start + text[start..].find('\n').unwrap();
+    let points: Vec<String> =
+        waypoints.iter().enumerate().map(|(i, p)| format!("{{t = {:.1}, position = {p}}}", 2.5 * i as f64)).collect();
+    format!("{}waypoints = [{}]{}", &text[..start], points.join(", "), &text[end..])
+}
+
+fn planar_calibration() -> String {
+    calibration_flight(
+        include_str!("../../scenarios/wall.toml"),
+        ["[1.0, 1.0]", "[-1.0, 0.3]", "[0.5, 1.5]", "[0.0, 0.5]"],
+    )
+}
+
+fn spatial_calibration() -> String {
+    calibration_flight(
+        include_str!("../../scenarios/wall3d.toml"),
+        ["[1.0, 0.5, 1.0]", "[-1.0, -0.5, 0.3]", "[0.5, 1.0, 1.5]", "[0.0, 0.0, 0.5]"],
+    )
+}
+
+fn planar_free_flight(noise: &str) -> Vec<LogSample<7, 7, 4, 2>> {
+    flight::<P4, 7, 7, 4, 2>(&(planar_calibration() + noise))
+}
+
+fn spatial_free_flight(noise: &str) -> Vec<LogSample<15, 14, 8, 3>> {
+    flight::<S4, 15, 14, 8, 3>(&(spatial_calibration() + noise))
+}
+
+#[test]
+fn planar4_noise_free_to_one_per_cent() {
+    recovers::<P4, 7, 7, 4, 2>(&planar_free_flight(""), &PLANAR_CHANGES, (0.05, 9.95), 0.01);
+}
+
+#[test]
+fn planar4_under_realistic_noise_within_three_deviations() {
+    recovers::<P4, 7, 7, 4, 2>(&planar_free_flight(PLANAR_NOISE), &PLANAR_CHANGES, (0.05, 9.95), 0.05);
+}
+
+#[test]
+fn spatial4_noise_free_to_one_per_cent() {
+    recovers::<S4, 15, 14, 8, 3>(&spatial_free_flight(""), &SPATIAL_CHANGES, (0.05, 9.95), 0.01);
+}
+
+/// The deviations are calibrated: over 12 noise seeds of each model's
+/// calibration flight, the errors divided by their deviations have an RMS
+/// near 1 and nine in ten lie within two. Slow (about 1 min); run with
+/// `cargo test -p identify --release -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn deviations_are_calibrated_over_seeds() {
+    let mut z = Vec::new();
+    for seed in 2..14 {
+        let with_seed = |text: String| text.replace("seed = 1", &format!("seed = {seed}"));
+        let planar = flight::<P4, 7, 7, 4, 2>(&(with_seed(planar_calibration()) + PLANAR_NOISE));
+        z.extend(normalised_errors::<P4, 7, 7, 4, 2>(&planar, &PLANAR_CHANGES, (0.05, 9.95)));
+        let spatial = flight::<S4, 15, 14, 8, 3>(&(with_seed(spatial_calibration()) + &spatial_noise()));
+        z.extend(normalised_errors::<S4, 15, 14, 8, 3>(&spatial, &SPATIAL_CHANGES, (0.05, 9.95)));
+    }
+    let rms = (z.iter().map(|z| z * z).sum::<f64>() / z.len() as f64).sqrt();
+    let within = z.iter().filter(|z| z.abs() < 2.0).count() as f64 / z.len() as f64;
+    eprintln!(
+        "{} estimates: RMS of the normalised errors {rms:.2}, {:.0} % within two deviations",
+        z.len(),
+        100.0 * within
+    );
+    assert!(rms < 1.5 && within > 0.85, "{rms} {within}");
+}
+
+#[test]
+fn spatial4_under_realistic_noise_within_three_deviations() {
+    recovers::<S4, 15, 14, 8, 3>(&spatial_free_flight(&spatial_noise()), &SPATIAL_CHANGES, (0.05, 9.95), 0.05);
+}
+
+#[test]
+fn a_hover_cannot_separate_the_mass_from_the_thrust_scales() {
+    // Hovering where it starts, the arm hanging: thrust balances weight,
+    // and nothing tells a heavier base from weaker rotors.
+    let hover = include_str!("../../scenarios/wall.toml")
+        .replace("duration = 10.0", "duration = 5.0")
+        .replace("position = [3.0, 1.0]", "position = [0.0, 0.0]")
+        .replace("tension = [4.0, 0.0]", "tension = [0.0, 0.0]");
+    let log = flight::<P4, 7, 7, 4, 2>(&hover);
+    let mut p = <P4 as GeneratedModel<7, 7, 4, 2>>::Params::default();
+    p.set("base_mass", p.get("base_mass").unwrap() * 1.05).unwrap();
+    let start = Model::<P4, 7, 7, 4, 2>::new(p).unwrap();
+    let settings = Settings {
+        fit: ["base_mass", "u1_thrust_scale", "u2_thrust_scale"].map(String::from).to_vec(),
+        windows: vec![(0.5, 4.95)],
+        ..Settings::default()
+    };
+    let out = identify(&start, &log, &settings).unwrap();
+    let named: Vec<&str> = out.inseparable.iter().flat_map(|c| c.parameters.iter().map(|(n, _)| *n)).collect();
+    for name in ["base_mass", "u1_thrust_scale", "u2_thrust_scale"] {
+        assert!(named.contains(&name), "{name} not named: {:?}", out.inseparable);
+    }
+    assert!(out.fitted.iter().all(|f| f.std > 0.1 * f.estimate.abs()), "{:?}", out.fitted);
+}
+
+#[test]
+fn bad_requests_are_named() {
+    let log = planar_free_flight("");
+    let model = Model::<P4, 7, 7, 4, 2>::with_defaults();
+    let run = |settings: Settings| identify(&model, &log, &settings).unwrap_err();
+    let fit = vec!["base_mass".to_string()];
+    assert!(run(Settings { fit: vec!["base_mas".into()], ..Settings::default() }).contains("no parameter \"base_mas\""));
+    assert!(run(Settings::default()).contains("at least one parameter"));
+    assert!(
+        run(Settings { fit: fit.clone(), windows: vec![(2.0, 1.0)], ..Settings::default() }).contains("--window 2:1")
+    );
+    assert!(run(Settings { fit: fit.clone(), windows: vec![(9.9, 20.0)], ..Settings::default() })
+        .contains("windows of 201 samples"));
+    let known = Some(vec![1.0]);
+    assert!(run(Settings { fit, known_force: known, ..Settings::default() }).contains("--known-force: 1 values"));
+}
