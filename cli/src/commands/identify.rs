@@ -10,8 +10,9 @@ use flightlog::csv_log::CsvLog;
 use flightlog::message::Format;
 use sim::params::Overrides;
 
-/// The most rows `am identify` holds (a 1 kHz log of 2.8 h).
-const MAX_ROWS: usize = 10_000_000;
+/// The memory the log's rows may take [bytes]: 1 GiB, about 3 h of a
+/// spatial4 log at 1 kHz (a fit uses at most 100,000 of its samples).
+const MAX_LOG_BYTES: usize = 1 << 30;
 
 /// What `am identify` was asked for, beside the model.
 pub struct IdentifyArgs<'a> {
@@ -68,11 +69,12 @@ pub fn identify_model<
     let file = std::fs::File::open(args.input).map_err(|e| format!("{origin}: cannot open: {e}"))?;
     let mut log = CsvLog::<_, G, NQ, NV, NU, NF>::open(std::io::BufReader::new(file))
         .map_err(|p| format!("{origin}: {}", p.join("; ")))?;
+    let max_rows = MAX_LOG_BYTES / std::mem::size_of::<flightlog::csv_log::LogSample<NQ, NV, NU, NF>>();
     let mut samples = Vec::new();
     while let Some(next) = log.next_sample() {
         let sample = next.map_err(|p| format!("{origin}: {}", p.join("; ")))?;
-        if samples.len() >= MAX_ROWS {
-            return Err(format!("{origin}: more than {MAX_ROWS} rows; give a shorter log"));
+        if samples.len() >= max_rows {
+            return Err(format!("{origin}: more than {max_rows} rows (1 GiB held); give a shorter log"));
         }
         samples.push(sample);
     }
