@@ -16,21 +16,30 @@ use crate::errors::InputError;
 use crate::model::{known, Model};
 
 /// A CSV's columns by name, every field a number (an empty field NaN).
+/// Read as the project's other CSV readers read: lines counted by
+/// `NumberedRead` (blank lines and quoted newlines included) and bounded
+/// in length, cells trimmed by hand (csv's own trimming drops the record
+/// positions the messages need).
 fn csv_columns(path: &Path) -> Result<Vec<(String, Vec<f64>)>, String> {
     let origin = path.display();
     let file = std::fs::File::open(path).map_err(|e| format!("{origin}: cannot open: {e}"))?;
-    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(std::io::BufReader::new(file));
-    let header = reader.headers().map_err(|e| format!("{origin}: {e}"))?.clone();
-    let names: Vec<String> = header
-        .iter()
-        .enumerate()
-        .map(|(i, h)| if i == 0 { h.trim_start_matches('\u{feff}') } else { h }.to_string())
-        .collect();
+    let (numbered, lines) = flightlog::lines::NumberedRead::new(std::io::BufReader::new(file));
+    let mut reader = csv::ReaderBuilder::new().from_reader(numbered);
+    let header = reader.headers().map_err(|e| format!("{origin}: cannot read the header: {e}"))?.clone();
+    let names: Vec<String> = header.iter().map(|h| h.trim_start_matches('\u{feff}').trim().to_string()).collect();
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
-    for record in reader.records() {
-        let record = record.map_err(|e| format!("{origin}: {e}"))?;
-        let line = record.position().map_or(0, |p| p.line());
+    let mut record = csv::StringRecord::new();
+    loop {
+        let more = reader.read_record(&mut record).map_err(|e| {
+            let line = e.position().map_or(0, |p| lines.line_at(p.byte()));
+            format!("{origin}: line {line}: {e}")
+        })?;
+        if !more {
+            break;
+        }
+        let line = record.position().map_or(0, |p| lines.line_at(p.byte()));
         for ((field, column), name) in record.iter().zip(&mut columns).zip(&names) {
+            let field = field.trim();
             let value = if field.is_empty() {
                 f64::NAN
             } else {

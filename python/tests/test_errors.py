@@ -105,3 +105,10 @@ def test_a_diverged_filter_raises_and_restarts_at_the_next_sample(wall):
             e.update(t[k], jumped, v[k], u[k])
     assert e.update(t[k + 1], q[k + 1], v[k + 1], u[k + 1]) is None  # restarting
     assert np.all(np.isfinite(e.update(t[k + 2], q[k + 2], v[k + 2], u[k + 2])))
+
+
+def test_a_bad_csv_cell_is_named_by_its_line_after_blank_lines(tmp_path):
+    path = tmp_path / "log.csv"
+    path.write_text('t,x\n0.0,1.0\n\n"1.0",2.0\n2.0,abc\n')
+    with pytest.raises(am.InputError, match=r"line 5, column x: \"abc\" is not a number"):
+        am.read_log(path)
