@@ -4,7 +4,9 @@
 use std::collections::HashSet;
 use std::path::Path;
 
-use crate::logmap::LogIndex;
+use estimator::GeneratedModel;
+
+use crate::logmap::{CompiledMap, LogIndex};
 use crate::message::{Format, Message};
 
 /// The messages of a log, in file order.
@@ -35,4 +37,39 @@ pub fn default_preset(format: Format) -> &'static str {
         Format::Mcap => "px4-ros2",
         _ => "px4",
     }
+}
+
+/// A log opened through a map for a model: the first pass's index and
+/// report, and the map compiled against them.
+pub struct Mapped {
+    /// The log's topics and parameters.
+    pub index: LogIndex,
+    /// What the first pass could not read, if anything.
+    pub damaged: Option<String>,
+    /// The map's name (a preset's, or the file given).
+    pub map_name: String,
+    /// The map, compiled for the model and this log.
+    pub map: CompiledMap,
+}
+
+/// Indexes `path` and compiles `map` (a preset or a map file; None: the
+/// format's default preset) for model G against it.
+pub fn open_mapped<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    path: &Path,
+    format: Format,
+    map: Option<&str>,
+) -> Result<Mapped, String> {
+    let origin = path.display().to_string();
+    let (index, damaged) = scan(path, format)?;
+    let map_name = map.unwrap_or_else(|| default_preset(format)).to_string();
+    let loaded = crate::logmap::presets::load::<G, NQ, NV, NU, NF>(&map_name)?;
+    let map = CompiledMap::compile::<G, NQ, NV, NU, NF>(&loaded, &index, &format!("{origin} with map {map_name}"))
+        .map_err(|problems| problems.join("\n"))?;
+    Ok(Mapped { index, damaged, map_name, map })
 }

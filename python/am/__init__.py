@@ -94,8 +94,6 @@ def read_log(path, map=None, model=None, as_frame=False):
     With ``as_frame=True`` (pandas needed): a DataFrame for a CSV, a dict
     of DataFrames (``t`` and the channel's components) for a mapped log.
     """
-    if model is not None and not isinstance(model, Model):
-        model = Model(model)
     data = _am.read_log(str(path), map, model)
     if not as_frame:
         return data

@@ -6,14 +6,13 @@ use std::ffi::CString;
 use std::path::Path;
 
 use estimator::GeneratedModel;
-use flightlog::logmap::{Channel, CompiledMap};
+use flightlog::logmap::Channel;
 use flightlog::message::Format;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays;
 use crate::errors::InputError;
-use crate::model::{known, Model};
 
 /// A CSV's columns by name, every field a number (an empty field NaN).
 /// Read as the project's other CSV readers read: lines counted by
@@ -70,12 +69,8 @@ fn mapped<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, c
     map: Option<&str>,
 ) -> Result<Channels, String> {
     let origin = path.display().to_string();
-    let (index, damaged) = flightlog::source::scan(path, format)?;
-    let map_name = map.unwrap_or_else(|| flightlog::source::default_preset(format)).to_string();
-    let map = flightlog::logmap::presets::load::<G, NQ, NV, NU, NF>(&map_name)?;
-    let mut compiled =
-        CompiledMap::compile::<G, NQ, NV, NU, NF>(&map, &index, &format!("{origin} with map {map_name}"))
-            .map_err(|problems| problems.join("\n"))?;
+    let flightlog::source::Mapped { damaged, map: mut compiled, .. } =
+        flightlog::source::open_mapped::<G, NQ, NV, NU, NF>(path, format, map)?;
     let notes = compiled.notes.clone();
     let topics = compiled.topics().into_iter().collect();
     let mut per: BTreeMap<Channel, Reading> = BTreeMap::new();
@@ -149,10 +144,7 @@ pub fn read_log<'py>(
         return Ok(d);
     }
     let name = match model {
-        Some(m) => match m.extract::<PyRef<'_, Model>>() {
-            Ok(m) => m.name,
-            Err(_) => known(&m.extract::<String>()?)?,
-        },
+        Some(m) => crate::model::of(m)?.name,
         None => {
             return Err(InputError::new_err(format!(
                 "{origin}: a {} log is read through a map into a model's channels: give model=",

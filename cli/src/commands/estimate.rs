@@ -7,7 +7,6 @@ use std::path::Path;
 use estimator::{GeneratedModel, Method, Resolution};
 use sim::params::Overrides;
 
-use flightlog::logmap::CompiledMap;
 use flightlog::message::Format;
 use flightlog::replay::EstimateWriter;
 
@@ -129,12 +128,8 @@ fn flight_log<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
     format: Format,
 ) -> Result<bool, String> {
     let origin = args.input.display().to_string();
-    let (index, damaged) = flightlog::source::scan(args.input, format)?;
-    let map_name = args.map.clone().unwrap_or_else(|| flightlog::source::default_preset(format).to_string());
-    let map = flightlog::logmap::presets::load::<G, NQ, NV, NU, NF>(&map_name)?;
-    let mut compiled =
-        CompiledMap::compile::<G, NQ, NV, NU, NF>(&map, &index, &format!("{origin} with map {map_name}"))
-            .map_err(|problems| problems.join("\n"))?;
+    let flightlog::source::Mapped { index, damaged, map_name, map: mut compiled } =
+        flightlog::source::open_mapped::<G, NQ, NV, NU, NF>(args.input, format, args.map.as_deref())?;
     eprintln!("{origin}: {} log, map {map_name}", format.name());
     for note in &compiled.notes {
         eprintln!("{origin}: {note}");
