@@ -53,11 +53,9 @@ pub(crate) fn build<
     overrides: &[(String, f64)],
 ) -> PyResult<estimator::Model<G, NQ, NV, NU, NF>> {
     let mut params = G::Params::default();
-    for (name, value) in overrides {
-        params
-            .set(name, *value)
-            .map_err(|_| ModelError::new_err(format!("params: {}", sim::params::unknown::<G, NQ, NV, NU, NF>(name))))?;
-    }
+    sim::params::Overrides::from_values(overrides.iter().cloned(), "params")
+        .apply::<G, NQ, NV, NU, NF>(&mut params)
+        .map_err(ModelError::new_err)?;
     estimator::Model::new(params).map_err(|e| errors::of_estimator("params", &e))
 }
 

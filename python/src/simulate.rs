@@ -57,8 +57,7 @@ pub fn simulate<'py>(
     scenario: &str,
     params: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let pairs: Vec<String> = crate::model::pairs(params)?.iter().map(|(k, v)| format!("{k}={v}")).collect();
-    let overrides = Overrides::parse(&[] as &[&str], &pairs).map_err(InputError::new_err)?;
+    let overrides = Overrides::from_values(crate::model::pairs(params)?, "params");
     let source = scenario::Source::load(scenario).map_err(InputError::new_err)?;
     let file = source.parse().map_err(InputError::new_err)?;
     let model = file.model.clone();

@@ -54,6 +54,11 @@ impl Overrides {
         Ok(Self { values })
     }
 
+    /// Values given by name (a binding's dict), each message naming `origin`.
+    pub fn from_values(values: impl IntoIterator<Item = (String, f64)>, origin: &str) -> Self {
+        Self { values: values.into_iter().map(|(name, value)| (name, value, origin.to_string())).collect() }
+    }
+
     /// No values at all.
     pub fn is_empty(&self) -> bool {
         self.values.is_empty()
