@@ -87,7 +87,7 @@ pub fn windows<const NQ: usize, const NV: usize, const NU: usize, const NF: usiz
     log: &[LogSample<NQ, NV, NU, NF>],
     settings: &Settings,
     force: &SVector<f64, NF>,
-) -> Result<(Vec<Window<NQ, NV, NU, NF>>, usize), String> {
+) -> Result<Vec<Window<NQ, NV, NU, NF>>, String> {
     // (NaN is refused too: the comparisons are written to fail on it.)
     if let Some(w) = log.windows(2).find(|w| w[1].t.partial_cmp(&w[0].t) != Some(std::cmp::Ordering::Greater)) {
         return Err(format!("line {}: t = {} s does not follow t = {} s", w[1].line, w[1].t, w[0].t));
@@ -133,5 +133,5 @@ pub fn windows<const NQ: usize, const NV: usize, const NU: usize, const NF: usiz
         let step = out.len() as f64 / keep as f64;
         out = (0..keep).map(|i| out[(i as f64 * step) as usize].clone()).collect();
     }
-    Ok((out, k))
+    Ok(out)
 }

@@ -164,7 +164,7 @@ pub fn identify<
             ))
         }
     };
-    let (windows, _) = data::windows::<NQ, NV, NU, NF>(log, settings, &force)?;
+    let windows = data::windows::<NQ, NV, NU, NF>(log, settings, &force)?;
     let rows: Vec<usize> = (0..NV).filter(|&i| G::ESTIMATE_ROWS[i]).collect();
     let start = *model.params();
     let mut problem = Problem::<G, NQ, NV, NU, NF>::new(start, indices.clone(), rows.clone(), windows);
@@ -196,21 +196,22 @@ pub fn identify<
             Inseparable { parameters, relative_std: c.relative_std }
         })
         .collect();
-    let scale = problem.scale();
-    let mut params = start;
-    let mut fitted = Vec::new();
-    for (j, &k) in indices.iter().enumerate() {
-        let estimate = x[j] * scale[j];
-        params.as_mut_slice()[k] = estimate;
-        let std = std_x[j] * scale[j].abs();
-        fitted.push(Fitted {
-            name: specs[k].name,
-            unit: specs[k].unit,
-            initial: start.as_slice()[k],
-            estimate,
-            std: if std.is_nan() { f64::INFINITY } else { std },
-        });
-    }
+    let params = problem.params(&x);
+    let fitted = indices
+        .iter()
+        .zip(problem.scale())
+        .zip(std_x.iter())
+        .map(|((&k, scale), std)| {
+            let std = std * scale.abs();
+            Fitted {
+                name: specs[k].name,
+                unit: specs[k].unit,
+                initial: start.as_slice()[k],
+                estimate: params.as_slice()[k],
+                std: if std.is_nan() { f64::INFINITY } else { std },
+            }
+        })
+        .collect();
     Model::<G, NQ, NV, NU, NF>::new(params).map_err(|e| format!("the estimated parameters: {e}"))?;
     let rows = rows
         .iter()

@@ -93,12 +93,17 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         self.weights = rms.iter().map(|r| 1.0 / r.max(floor)).collect();
     }
 
-    fn model(&self, x: &DVector<f64>) -> Result<Model<G, NQ, NV, NU, NF>, String> {
+    /// The parameters at x: the fitted ones from x, the rest as they were.
+    pub fn params(&self, x: &DVector<f64>) -> G::Params {
         let mut params = self.base;
         for ((&k, s), xj) in self.indices.iter().zip(&self.scale).zip(x.iter()) {
             params.as_mut_slice()[k] = xj * s;
         }
-        Model::new(params).map_err(|e| e.to_string())
+        params
+    }
+
+    fn model(&self, x: &DVector<f64>) -> Result<Model<G, NQ, NV, NU, NF>, String> {
+        Model::new(self.params(x)).map_err(|e| e.to_string())
     }
 
     /// The unweighted residual, window by window and row by row.
@@ -144,7 +149,14 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     pub fn jacobian_at(&self, x: &DVector<f64>) -> Result<DMatrix<f64>, String> {
         let m = self.windows.len() * self.rows.len();
         let mut jac = DMatrix::<f64>::zeros(m, x.len());
-        let centre = self.residuals_at(x)?;
+        // The centre only for a one-sided difference, evaluated once.
+        let centre = std::cell::OnceCell::new();
+        let centre = || -> Result<&DVector<f64>, String> {
+            if centre.get().is_none() {
+                let _ = centre.set(self.residuals_at(x)?);
+            }
+            Ok(centre.get().expect("set above"))
+        };
         for j in 0..x.len() {
             let h = STEP * x[j].abs().max(1.0);
             let (mut plus, mut minus) = (x.clone(), x.clone());
@@ -152,8 +164,8 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             minus[j] -= h;
             let column = match (self.residuals_at(&plus), self.residuals_at(&minus)) {
                 (Ok(a), Ok(b)) => (a - b) / (2.0 * h),
-                (Ok(a), Err(_)) => (a - &centre) / h,
-                (Err(_), Ok(b)) => (&centre - b) / h,
+                (Ok(a), Err(_)) => (a - centre()?) / h,
+                (Err(_), Ok(b)) => (centre()? - b) / h,
                 (Err(e), Err(_)) => return Err(e),
             };
             jac.set_column(j, &column);
