@@ -127,6 +127,14 @@ impl<const NV: usize> Default for EstimatorSettings<NV> {
     }
 }
 
+impl<const NV: usize> EstimatorSettings<NV> {
+    /// Whether `method` estimates a thrust scale with these settings (the
+    /// `thrust_scale` column of its output).
+    pub fn reports_thrust_scale(&self, method: Method) -> bool {
+        method == Method::Kalman && self.kalman.estimate_thrust_scale
+    }
+}
+
 /// What a scenario or the command line changes of the Kalman filter's
 /// defaults ([`KalmanSettings::defaults`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -272,7 +272,7 @@ pub fn replay_samples<
                         ));
                     }
                     taken_t = Some(s.t);
-                    let estimated = row.resolved.is_some() && settings.kalman.estimate_thrust_scale;
+                    let estimated = row.resolved.is_some() && settings.reports_thrust_scale(method);
                     if let (AnyEstimator::Kalman(k), true) = (&estimator, estimated) {
                         row.thrust_scale = estimator::KalmanFilter::thrust_scale(k);
                     }

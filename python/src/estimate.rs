@@ -126,7 +126,6 @@ fn settings_of<const NV: usize>(
 struct Replayed<const NF: usize> {
     rows: Vec<Row<NF>>,
     warnings: Vec<String>,
-    thrust_scale: bool,
 }
 
 /// The arrays of one log, checked against model G.
@@ -202,8 +201,7 @@ fn replay_arrays<
         },
         &mut |w| warnings.push(w),
     )?;
-    let thrust_scale = method == Method::Kalman && settings.kalman.estimate_thrust_scale;
-    Ok(Replayed { rows, warnings, thrust_scale })
+    Ok(Replayed { rows, warnings })
 }
 
 #[allow(clippy::too_many_arguments)] // estimate()'s arguments, for one model
@@ -237,7 +235,7 @@ fn estimate_model<
     d.set_item("sigma_min", arrays::array(py, &[n], replayed.rows.iter().map(|r| r.sigma_min).collect())?)?;
     d.set_item("resolved", arrays::flags(py, replayed.rows.iter().map(|r| r.resolved == Some(true)).collect()))?;
     d.set_item("estimated", arrays::flags(py, replayed.rows.iter().map(|r| r.resolved.is_some()).collect()))?;
-    if replayed.thrust_scale {
+    if settings.reports_thrust_scale(method) {
         d.set_item("thrust_scale", arrays::array(py, &[n], replayed.rows.iter().map(|r| r.thrust_scale).collect())?)?;
     }
     d.set_item("warnings", replayed.warnings)?;
@@ -344,7 +342,7 @@ where
 
     fn thrust_scale(&self) -> Option<f64> {
         match &self.estimator {
-            AnyEstimator::Kalman(k) if self.settings.kalman.estimate_thrust_scale => Some(k.thrust_scale()),
+            AnyEstimator::Kalman(k) if self.settings.reports_thrust_scale(self.method) => Some(k.thrust_scale()),
             _ => None,
         }
     }

@@ -96,7 +96,7 @@ pub fn estimate_model<
     // Decided before anything is read: the output never replaces the log.
     let mut out = flightlog::output::Stream::open(args.out, &[args.input])?;
     // The filter's thrust-scale estimate is a column when it is estimated.
-    let thrust_scale = args.method == estimator::Method::Kalman && settings.kalman.estimate_thrust_scale;
+    let thrust_scale = settings.reports_thrust_scale(args.method);
     let extra: Vec<String> = if thrust_scale { vec!["thrust_scale".into()] } else { Vec::new() };
     let mut writer = EstimateWriter::with_extra(out.writer(), &G::FORCE_AXES, &extra)
         .map_err(|e| format!("{}: {e}", args.out.display()))?;

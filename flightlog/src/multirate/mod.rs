@@ -67,7 +67,7 @@ pub fn extra_columns<const NV: usize>(
     settings: &EstimatorSettings<NV>,
 ) -> Vec<String> {
     let mut c: Vec<String> = map.channels().iter().map(|ch| format!("age_{}", ch.name())).collect();
-    if method == Method::Kalman && settings.kalman.estimate_thrust_scale {
+    if settings.reports_thrust_scale(method) {
         c.push("thrust_scale".into());
     }
     c
@@ -190,7 +190,7 @@ pub fn replay_stream<
     let mut estimator =
         AnyEstimator::with_settings(method, model, &settings).map_err(|e| vec![format!("{}: {e}", method.name())])?;
     let accelerometer_channel = settings.kalman.sigma_acc.is_some();
-    let thrust_scale = method == Method::Kalman && settings.kalman.estimate_thrust_scale;
+    let thrust_scale = settings.reports_thrust_scale(method);
     // The output channel: the state channel with the most messages.
     let output_channel = channels
         .iter()
