@@ -66,24 +66,12 @@ impl KalmanArgs {
     /// The options for a model with `nv` speeds named `names`.
     pub fn options<const NV: usize>(&self, names: &[&str]) -> Result<estimator::KalmanOptions<NV>, String> {
         let vector = |flag: &str, values: &Option<Vec<f64>>| -> Result<Option<SVector<f64, NV>>, String> {
-            let Some(values) = values else { return Ok(None) };
-            let v: SVector<f64, NV> = match values.len() {
-                1 => SVector::repeat(values[0]),
-                n if n == NV => SVector::from_column_slice(values),
-                n => {
-                    return Err(format!("{flag}: {n} values given; give one, or one per speed ({})", names.join(", ")))
-                }
-            };
-            if let Some(bad) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
-                return Err(format!("{flag}: every value must be finite and positive, got {bad}"));
-            }
-            Ok(Some(v))
+            values.as_deref().map(|v| flightlog::settings::per_speed(flag, v, names)).transpose()
         };
-        for (flag, value) in [("--sigma-acc", self.sigma_acc.unwrap_or(1.0)), ("--force-rate", self.force_rate)] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(format!("{flag}: must be finite and positive, got {value}"));
-            }
+        if let Some(sigma) = self.sigma_acc {
+            flightlog::settings::positive("--sigma-acc", sigma)?;
         }
+        flightlog::settings::positive("--force-rate", self.force_rate)?;
         Ok(estimator::KalmanOptions {
             sigma_q: vector("--sigma-q", &self.sigma_q)?,
             sigma_v: vector("--sigma-v", &self.sigma_v)?,

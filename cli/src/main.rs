@@ -178,13 +178,8 @@ fn run(cli: Cli) -> Result<bool, String> {
             out,
         } => {
             let resolution = Resolution { generalized_force_noise, force_noise };
-            for (flag, value) in
-                [("--generalized-force-noise", generalized_force_noise), ("--force-noise", force_noise)]
-            {
-                if !(value.is_finite() && value > 0.0) {
-                    return Err(format!("{flag}: must be finite and positive, got {value}"));
-                }
-            }
+            flightlog::settings::positive("--generalized-force-noise", generalized_force_noise)?;
+            flightlog::settings::positive("--force-noise", force_noise)?;
             let args = EstimateArgs {
                 method,
                 bandwidth,
@@ -200,9 +195,7 @@ fn run(cli: Cli) -> Result<bool, String> {
             estimator::with_model!(model.as_str(), estimate_model(&args)).ok_or_else(|| unknown(&model))?
         }
         Command::Identify { model, input, map, fit, window, known_force, half_window, params, out } => {
-            if !(half_window.is_finite() && half_window > 0.0) {
-                return Err(format!("--half-window: must be finite and positive, got {half_window}"));
-            }
+            flightlog::settings::positive("--half-window", half_window)?;
             let args = IdentifyArgs {
                 fit: &fit,
                 windows: &window,

@@ -9,7 +9,7 @@
 //! replay); `message`, `ulog`, `mcap_log` + `cdr`, `csv_messages` and
 //! `source` (flight-stack logs as streams of messages); `logmap` (maps,
 //! presets, frames, the rotor check); `multirate` (the reorder buffer and
-//! the sensor-by-sensor replay); `lines`, `format`, `output` (bounded
+//! the sensor-by-sensor replay); `settings` (the estimator settings' checks); `lines`, `format`, `output` (bounded
 //! lines, number formatting, safe output files).
 
 #![deny(missing_docs)]
@@ -25,5 +25,6 @@ pub mod message;
 pub mod multirate;
 pub mod output;
 pub mod replay;
+pub mod settings;
 pub mod source;
 pub mod ulog;

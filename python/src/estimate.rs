@@ -35,16 +35,7 @@ const SETTINGS: [&str; 9] = [
     "force_rate",
 ];
 
-/// A finite, positive number.
-fn positive(name: &str, value: f64) -> PyResult<f64> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(InputError::new_err(format!("{name}: must be finite and positive, got {value}")))
-    }
-}
-
-/// One value for every speed, or one per speed (the flags' rule).
+/// One value for every speed, or one per speed, each positive (the flags' rule).
 fn per_speed<const NV: usize>(name: &str, value: &Bound<'_, PyAny>, speeds: &[&str]) -> PyResult<SVector<f64, NV>> {
     let values: Vec<f64> = match value.extract::<f64>() {
         Ok(x) => vec![x],
@@ -52,17 +43,12 @@ fn per_speed<const NV: usize>(name: &str, value: &Bound<'_, PyAny>, speeds: &[&s
             .extract()
             .map_err(|_| InputError::new_err(format!("{name}: expected a number or a sequence of numbers")))?,
     };
-    let v = match values.len() {
-        1 => SVector::repeat(values[0]),
-        n if n == NV => SVector::from_column_slice(&values),
-        n => {
-            return Err(InputError::new_err(format!(
-                "{name}: {n} values given; give one, or one per speed ({})",
-                speeds.join(", ")
-            )))
-        }
-    };
-    Ok(v)
+    flightlog::settings::per_speed(name, &values, speeds).map_err(InputError::new_err)
+}
+
+/// A finite, positive number, or `InputError`.
+fn positive(name: &str, value: f64) -> PyResult<f64> {
+    flightlog::settings::positive(name, value).map_err(InputError::new_err)
 }
 
 /// The estimator settings from keyword arguments named as `am estimate`'s
@@ -93,15 +79,10 @@ fn settings_of<const NV: usize>(
                 }
                 s.weights = Some(SVector::from_column_slice(&w));
             }
-            "generalized_force_noise" => s.resolution.generalized_force_noise = number()?,
-            "force_noise" => s.resolution.force_noise = number()?,
+            "generalized_force_noise" => s.resolution.generalized_force_noise = positive(&key, number()?)?,
+            "force_noise" => s.resolution.force_noise = positive(&key, number()?)?,
             "sigma_q" | "sigma_v" => {
                 let v = per_speed::<NV>(&key, &value, speeds)?;
-                if let Some(bad) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
-                    return Err(InputError::new_err(format!(
-                        "{key}: every value must be finite and positive, got {bad}"
-                    )));
-                }
                 if key == "sigma_q" {
                     s.kalman.sigma_q = Some(v);
                 } else {
