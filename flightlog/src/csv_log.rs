@@ -30,9 +30,11 @@ pub struct LogSample<const NQ: usize, const NV: usize, const NU: usize, const NF
 
 /// The column index of each quantity the model needs.
 struct Columns<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
-    t: usize,
+    /// None in a table of poses without times: the row's ordinal.
+    t: Option<usize>,
     q: [usize; NQ],
-    v: [usize; NV],
+    /// None in a table of poses without speeds: zero.
+    v: Option<[usize; NV]>,
     u: [usize; NU],
     /// The accelerometer's columns, when the log has all of them.
     acc: Option<[usize; NF]>,
@@ -45,6 +47,8 @@ pub struct CsvLog<R: Read, G, const NQ: usize, const NV: usize, const NU: usize,
     header: csv::StringRecord,
     columns: Columns<NQ, NV, NU, NF>,
     record: csv::StringRecord,
+    /// Rows read so far.
+    rows: u64,
     _model: core::marker::PhantomData<G>,
 }
 
@@ -59,6 +63,17 @@ impl<
 {
     /// Reads and checks the header; every problem it has, on failure.
     pub fn open(input: R) -> Result<Self, Vec<String>> {
+        Self::open_with(input, false)
+    }
+
+    /// A table of static poses: as [`Self::open`], but `t` may be left out
+    /// (each row's t is then its ordinal, from 1) and so may the speeds,
+    /// all of them (zero: the poses are still).
+    pub fn open_poses(input: R) -> Result<Self, Vec<String>> {
+        Self::open_with(input, true)
+    }
+
+    fn open_with(input: R, poses: bool) -> Result<Self, Vec<String>> {
         let (numbered, lines) = NumberedRead::new(input);
         // Not csv's own trimming: it drops the record positions the messages need.
         let mut reader = csv::ReaderBuilder::new().from_reader(numbered);
@@ -69,8 +84,21 @@ impl<
             fields[0] = first.to_string();
             header = csv::StringRecord::from(fields);
         }
-        let columns = columns::<G, NQ, NV, NU, NF>(&header)?;
-        Ok(Self { reader, lines, header, columns, record: csv::StringRecord::new(), _model: core::marker::PhantomData })
+        let columns = columns::<G, NQ, NV, NU, NF>(&header, poses)?;
+        Ok(Self {
+            reader,
+            lines,
+            header,
+            columns,
+            record: csv::StringRecord::new(),
+            rows: 0,
+            _model: core::marker::PhantomData,
+        })
+    }
+
+    /// Whether the log has a `t` column (a table of poses may not).
+    pub fn has_times(&self) -> bool {
+        self.columns.t.is_some()
     }
 
     /// Whether the log has the accelerometer's columns.
@@ -117,17 +145,21 @@ impl<
             }
         };
         let c = &self.columns;
-        let t = cell(c.t);
+        let t = c.t.map_or(self.rows as f64 + 1.0, &mut cell);
+        self.rows += 1;
         let q = SVector::<f64, NQ>::from_fn(|i, _| cell(c.q[i]));
-        let v = SVector::<f64, NV>::from_fn(|i, _| cell(c.v[i]));
+        let v = c.v.map_or(SVector::zeros(), |v| SVector::<f64, NV>::from_fn(|i, _| cell(v[i])));
         let u = SVector::<f64, NU>::from_fn(|i, _| cell(c.u[i]));
         let acc = c.acc.map(|a| SVector::<f64, NF>::from_fn(|k, _| cell(a[k])));
         Some(if bad.is_empty() { Ok(LogSample { line, t, q, v, u, acc }) } else { Err(bad) })
     }
 }
 
+/// The columns of the header; `poses`: a table of poses, whose t and
+/// speeds may be left out.
 fn columns<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     header: &csv::StringRecord,
+    poses: bool,
 ) -> Result<Columns<NQ, NV, NU, NF>, Vec<String>> {
     let mut problems = Vec::new();
     for (i, name) in header.iter().enumerate() {
@@ -148,9 +180,10 @@ fn columns<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, 
             usize::MAX
         })
     };
-    let t = need("t");
+    let t = if poses && find("t").is_none() { None } else { Some(need("t")) };
     let q = std::array::from_fn(|i| need(G::COORDINATES[i]));
-    let v = std::array::from_fn(|i| need(G::VELOCITIES[i]));
+    let no_speeds = poses && G::VELOCITIES.iter().all(|v| find(v).is_none());
+    let v = if no_speeds { None } else { Some(std::array::from_fn(|i| need(G::VELOCITIES[i]))) };
     let u = std::array::from_fn(|i| need(G::INPUTS[i].name));
     if !missing.is_empty() {
         problems.push(format!(
