@@ -245,6 +245,12 @@ impl<
         self.state.map_or(1.0, |s| s.x.s)
     }
 
+    /// The standard deviation of the thrust-scale estimate (0 when it is
+    /// not estimated, infinite before the first sample).
+    pub fn thrust_scale_std(&self) -> f64 {
+        self.state.map_or(f64::INFINITY, |s| ComplexField::sqrt(s.p[(Self::IS, Self::IS)]))
+    }
+
     /// The estimated accelerometer bias [m/s^2] (dim NF).
     pub fn accelerometer_bias(&self) -> SVector<f64, NF> {
         self.state.map_or(SVector::zeros(), |s| s.x.b)
@@ -655,6 +661,9 @@ pub trait KalmanFilter<
     /// See [`KalmanEstimator::thrust_scale`].
     fn thrust_scale(&self) -> f64;
 
+    /// See [`KalmanEstimator::thrust_scale_std`].
+    fn thrust_scale_std(&self) -> f64;
+
     /// See [`KalmanEstimator::state_std`].
     fn state_std(&self) -> (SVector<f64, NV>, SVector<f64, NV>);
 }
@@ -694,6 +703,10 @@ impl<
 
     fn thrust_scale(&self) -> f64 {
         KalmanEstimator::thrust_scale(self)
+    }
+
+    fn thrust_scale_std(&self) -> f64 {
+        KalmanEstimator::thrust_scale_std(self)
     }
 
     fn state_std(&self) -> (SVector<f64, NV>, SVector<f64, NV>) {
