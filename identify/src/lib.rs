@@ -42,6 +42,10 @@ use estimator::{GeneratedModel, Model, Parameters};
 use flightlog::csv_log::LogSample;
 
 pub use data::MIN_WINDOWS;
+
+/// The fewest poses a static calibration accepts (and at least two more
+/// than the parameters fitted).
+pub const MIN_POSES: usize = 5;
 use problem::Problem;
 
 /// How the fit runs.
@@ -59,11 +63,45 @@ pub struct Settings {
     /// The most samples the fit uses (its cost is one evaluation of the
     /// model per sample per residual).
     pub max_samples: usize,
+    /// A static arm calibration instead of the flight's dynamics.
+    pub static_poses: Option<StaticPoses>,
 }
 
 impl Default for Settings {
     fn default() -> Self {
-        Self { fit: Vec::new(), windows: Vec::new(), known_force: None, half_window: 0.1, max_samples: 100_000 }
+        Self {
+            fit: Vec::new(),
+            windows: Vec::new(),
+            known_force: None,
+            half_window: 0.1,
+            max_samples: 100_000,
+            static_poses: None,
+        }
+    }
+}
+
+/// A static arm calibration, as the labs do it on the bench: the arm held
+/// in quasi-static poses (v close to 0) under known tendon tensions, the
+/// base still. Each pose gives the arm's joint rows of the static
+/// equations, `G(q) + K(q) = A(q) u + J_EE^T f` (the base's rows are left
+/// out: a base clamped to a bench carries unknown reaction forces); the
+/// samples of a pose are averaged, each pose is one equation per row and
+/// one cluster of the covariance. It determines the springs (stiffness,
+/// rest angles), the tendons' offsets and the links' weights as far as
+/// the poses differ.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StaticPoses {
+    /// The largest mean speed over a sample's window ([`Settings::half_window`]
+    /// either side) that counts as still [m/s, rad/s], every speed.
+    pub max_speed: f64,
+    /// Every sample is a pose of its own (a table of poses, one per row),
+    /// rather than runs of still samples in a log.
+    pub rows_are_poses: bool,
+}
+
+impl Default for StaticPoses {
+    fn default() -> Self {
+        Self { max_speed: 0.02, rows_are_poses: false }
     }
 }
 
@@ -122,6 +160,8 @@ pub struct Identified<P> {
     pub samples: usize,
     /// Residual evaluations by the solver (both fits).
     pub evaluations: usize,
+    /// Why the fit stopped short of converging, when it did.
+    pub stopped: Option<String>,
 }
 
 /// Fits `settings.fit` of `model`'s parameters to `log` (see the crate
@@ -164,19 +204,29 @@ pub fn identify<
             ))
         }
     };
-    let windows = data::windows::<NQ, NV, NU, NF>(log, settings, &force)?;
-    let rows: Vec<usize> = (0..NV).filter(|&i| G::ESTIMATE_ROWS[i]).collect();
+    // The rows with a known generalised force; a static calibration's the
+    // arm's alone.
+    let first_row = if settings.static_poses.is_some() { G::BASE_VELOCITIES } else { 0 };
+    let rows: Vec<usize> = (first_row..NV).filter(|&i| G::ESTIMATE_ROWS[i]).collect();
+    if rows.is_empty() {
+        return Err(format!("{} has no arm joint with a known torque to calibrate statically", G::NAME));
+    }
+    let windows = match &settings.static_poses {
+        // More poses than parameters, for the deviations' clusters.
+        Some(poses) => data::poses::<NQ, NV, NU, NF>(log, settings, poses, &force, (indices.len() + 2).max(MIN_POSES))?,
+        None => data::windows::<NQ, NV, NU, NF>(log, settings, &force)?,
+    };
     let start = *model.params();
     let mut problem = Problem::<G, NQ, NV, NU, NF>::new(start, indices.clone(), rows.clone(), windows);
     let before = problem.row_rms(&problem.x0()).map_err(|e| format!("at the starting parameters: {e}"))?;
     // First fit: rows weighted by their residual at the start; second: by
     // their residual at the first fit's result (each row's noise).
     problem.set_weights(&before);
-    let first = problem.solve()?;
+    let (first, _) = problem.solve()?;
     let after_first = problem.row_rms(&first).map_err(|e| format!("after the first fit: {e}"))?;
     problem.set_weights(&after_first);
     problem.start_at(&first);
-    let x = problem.solve()?;
+    let (x, stopped) = problem.solve()?;
     let after = problem.row_rms(&x).map_err(|e| format!("after the fit: {e}"))?;
 
     let jacobian = problem.jacobian_at(&x).map_err(|e| format!("the Jacobian at the estimate: {e}"))?;
@@ -226,5 +276,6 @@ pub fn identify<
         windows: problem.windows(),
         samples: problem.samples(),
         evaluations: problem.evaluations(),
+        stopped,
     })
 }

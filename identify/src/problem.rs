@@ -36,6 +36,8 @@ pub struct Problem<
     x: DVector<f64>,
     work: RefCell<Workspace<G, NQ, NV, NU, NF>>,
     evaluations: Cell<usize>,
+    /// Why the solver's last residual or Jacobian could not be computed.
+    failure: RefCell<Option<String>>,
 }
 
 impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
@@ -58,6 +60,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
             x,
             work: RefCell::new(Workspace::new()),
             evaluations: Cell::new(0),
+            failure: RefCell::new(None),
         }
     }
 
@@ -74,7 +77,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     }
 
     pub fn samples(&self) -> usize {
-        self.windows.iter().map(|w| w.intervals.len() + 1).sum()
+        self.windows.iter().map(|w| w.samples).sum()
     }
 
     pub fn evaluations(&self) -> usize {
@@ -115,11 +118,13 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         for w in &self.windows {
             let mut r = estimator::nalgebra::SVector::<f64, NV>::zeros();
             for i in &w.intervals {
-                // The trapezoid over the interval, both ends with its input.
-                for end in 0..2 {
+                // The trapezoid over the interval, both ends with its input
+                // (one end when they are the same: a static pose's sample).
+                let ends = if i.q[0] == i.q[1] && i.v[0] == i.v[1] { 1 } else { 2 };
+                for end in 0..ends {
                     let t = estimator::compute_dynamics(&model, &mut ws, &i.q[end], &i.v[end], &i.u)
                         .map_err(|e| e.to_string())?;
-                    r += (t.mass_matrix * i.dv - (t.bias + t.ee_jacobian.transpose() * w.f) * i.dt) * 0.5;
+                    r += (t.mass_matrix * i.dv - (t.bias + t.ee_jacobian.transpose() * w.f) * i.dt) / ends as f64;
                 }
             }
             out.extend(self.rows.iter().map(|&k| r[k]));
@@ -173,15 +178,31 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         Ok(jac)
     }
 
-    /// Minimises from where the problem is; returns the solution.
-    pub fn solve(&mut self) -> Result<DVector<f64>, String> {
+    /// Minimises from where the problem is; returns the solution, and a
+    /// note when the solver stopped short of its convergence tests but
+    /// where it stands is still a result (out of evaluations, or no step
+    /// improving it: what a combination the log does not determine does).
+    pub fn solve(&mut self) -> Result<(DVector<f64>, Option<String>), String> {
+        use levenberg_marquardt::TerminationReason as Why;
         let solver = LevenbergMarquardt::new();
         let (solved, report) = solver.minimize(Solver(self));
         let x = solved.0.x.clone();
-        if !report.termination.was_successful() {
-            return Err(format!("the fit did not converge: {:?}", report.termination));
+        match report.termination {
+            ref t if t.was_successful() => Ok((x, None)),
+            Why::LostPatience | Why::NoImprovementPossible(_) => Ok((
+                x,
+                Some(format!(
+                    "the fit stopped without converging ({:?} after {} evaluations): the estimates are where it \
+                     stood; see what the log cannot separate",
+                    report.termination, report.number_of_evaluations
+                )),
+            )),
+            Why::User(what) => Err(format!(
+                "the fit stopped: its {what} could not be computed at a step ({})",
+                self.failure.borrow().as_deref().unwrap_or("no reason given")
+            )),
+            other => Err(format!("the fit did not converge: {other:?}")),
         }
-        Ok(x)
     }
 }
 
@@ -206,10 +227,10 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     }
 
     fn residuals(&self) -> Option<DVector<f64>> {
-        self.0.residuals_at(&self.0.x).ok()
+        self.0.residuals_at(&self.0.x).map_err(|e| self.0.failure.replace(Some(e))).ok()
     }
 
     fn jacobian(&self) -> Option<DMatrix<f64>> {
-        self.0.jacobian_at(&self.0.x).ok()
+        self.0.jacobian_at(&self.0.x).map_err(|e| self.0.failure.replace(Some(e))).ok()
     }
 }

@@ -11,48 +11,12 @@
 //! outside two deviations), and a separability analysis that misses the
 //! mass / thrust-scale ambiguity of a hover.
 
+mod common;
+
+use common::*;
 use estimator::{GeneratedModel, Model, Parameters};
 use flightlog::csv_log::LogSample;
 use identify::{identify, Settings};
-use sim::params::Overrides;
-use sim::scenario::{self, Source};
-
-type P4 = estimator::planar4::Planar4;
-type S4 = estimator::spatial4::Spatial4;
-
-/// The study's realistic sensor noise, for each model.
-const PLANAR_NOISE: &str = "\n[noise]\nq = [0.0005, 0.0005, 0.002, 0.00044, 0.00044, 0.00044, 0.00044]\n\
-                            v = [0.01, 0.01, 0.005, 0.05, 0.05, 0.05, 0.05]\n";
-fn spatial_noise() -> String {
-    format!(
-        "\n[noise]\nq = [0.0005, 0.0005, 0.0005, 0.002, 0.002, 0.002, {j}]\nv = [0.01, 0.01, 0.01, 0.005, 0.005, 0.005, {w}]\n",
-        j = ["0.00044"; 8].join(", "),
-        w = ["0.05"; 8].join(", ")
-    )
-}
-
-/// The samples of a scenario run as a log holds them: the sensors'
-/// readings (the truth when the scenario has no noise).
-fn flight<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
-    text: &str,
-) -> Vec<LogSample<NQ, NV, NU, NF>> {
-    let source = Source { name: "t".into(), origin: "test".into(), text: text.into() };
-    let file = source.parse().unwrap();
-    let scenario = scenario::check::<G, NQ, NV, NU, NF>(&source, file, &Overrides::default()).unwrap();
-    let run = sim::simulate::simulate(&scenario, &[]).unwrap();
-    run.samples
-        .iter()
-        .enumerate()
-        .map(|(k, s)| LogSample {
-            line: k as u64 + 2,
-            t: s.t,
-            q: s.q_measured,
-            v: s.v_measured,
-            u: s.u_commanded,
-            acc: None,
-        })
-        .collect()
-}
 
 /// Each estimate's error divided by its deviation.
 fn normalised_errors<
@@ -143,41 +107,6 @@ const SPATIAL_CHANGES: [(&str, f64); 7] = [
     ("tau_t1_offset", 1.10),
 ];
 
-/// A calibration flight: a scenario's model, arm and tendon tension with
-/// its walls taken away and four waypoints 2.5 s apart instead of its
-/// reference, so that the base accelerates, climbs and sinks and the arm
-/// swings (10 s of free flight).
-fn calibration_flight(text: &str, waypoints: [&str; 4]) -> String {
-    let text = &text[..text.find("[[walls]]").expect("a wall")];
-    let start = text.find("position = [").expect("a reference");
-    let end = start + text[start..].find('\n').unwrap();
-    let points: Vec<String> =
-        waypoints.iter().enumerate().map(|(i, p)| format!("{{t = {:.1}, position = {p}}}", 2.5 * i as f64)).collect();
-    format!("{}waypoints = [{}]{}", &text[..start], points.join(", "), &text[end..])
-}
-
-fn planar_calibration() -> String {
-    calibration_flight(
-        include_str!("../../scenarios/wall.toml"),
-        ["[1.0, 1.0]", "[-1.0, 0.3]", "[0.5, 1.5]", "[0.0, 0.5]"],
-    )
-}
-
-fn spatial_calibration() -> String {
-    calibration_flight(
-        include_str!("../../scenarios/wall3d.toml"),
-        ["[1.0, 0.5, 1.0]", "[-1.0, -0.5, 0.3]", "[0.5, 1.0, 1.5]", "[0.0, 0.0, 0.5]"],
-    )
-}
-
-fn planar_free_flight(noise: &str) -> Vec<LogSample<7, 7, 4, 2>> {
-    flight::<P4, 7, 7, 4, 2>(&(planar_calibration() + noise))
-}
-
-fn spatial_free_flight(noise: &str) -> Vec<LogSample<15, 14, 8, 3>> {
-    flight::<S4, 15, 14, 8, 3>(&(spatial_calibration() + noise))
-}
-
 #[test]
 fn planar4_noise_free_to_one_per_cent() {
     recovers::<P4, 7, 7, 4, 2>(&planar_free_flight(""), &PLANAR_CHANGES, (0.05, 9.95), 0.01);
@@ -263,4 +192,66 @@ fn bad_requests_are_named() {
         .contains("windows of 201 samples"));
     let known = Some(vec![1.0]);
     assert!(run(Settings { fit, known_force: known, ..Settings::default() }).contains("--known-force: 1 values"));
+}
+
+/// A `[noise]` table: the study's realistic set times `factor`.
+fn scaled_noise(q: &[f64], v: &[f64], factor: f64) -> String {
+    let list = |x: &[f64]| x.iter().map(|x| format!("{:?}", x * factor)).collect::<Vec<_>>().join(", ");
+    format!("\n[noise]\nq = [{}]\nv = [{}]\n", list(q), list(v))
+}
+
+/// The study table of docs/identify.md: each model's calibration flight
+/// at 0, 0.5, 1 and 2 times the study's sensor noise over six seeds, the
+/// largest error and the normalised errors' spread. Slow (about 2 min):
+/// `cargo test -p identify --release --test recovery -- --ignored --nocapture noise_levels`.
+#[test]
+#[ignore]
+fn study_over_noise_levels() {
+    let planar = ([5e-4, 5e-4, 2e-3, 4.4e-4, 4.4e-4, 4.4e-4, 4.4e-4], [1e-2, 1e-2, 5e-3, 5e-2, 5e-2, 5e-2, 5e-2]);
+    let spatial_q: Vec<f64> = [5e-4; 3].into_iter().chain([2e-3; 3]).chain([4.4e-4; 8]).collect();
+    let spatial_v: Vec<f64> = [1e-2; 3].into_iter().chain([5e-3; 3]).chain([5e-2; 8]).collect();
+    println!("| model | noise | estimates | largest error | RMS of error / deviation | within 2 deviations |");
+    println!("| --- | --- | --- | --- | --- | --- |");
+    for factor in [0.0, 0.5, 1.0, 2.0] {
+        let seeds: Vec<u64> = if factor == 0.0 { vec![1] } else { (2..8).collect() };
+        for model in ["planar4", "spatial4"] {
+            let (mut errors, mut z) = (Vec::new(), Vec::new());
+            for &seed in &seeds {
+                let with_seed = |text: String| text.replace("seed = 1", &format!("seed = {seed}"));
+                let noise = |q: &[f64], v: &[f64]| if factor == 0.0 { String::new() } else { scaled_noise(q, v, factor) };
+                let (fitted, truth): (Vec<identify::Fitted>, Vec<f64>) = if model == "planar4" {
+                    let log = flight::<P4, 7, 7, 4, 2>(&(with_seed(planar_calibration()) + &noise(&planar.0, &planar.1)));
+                    let out = fit::<P4, 7, 7, 4, 2>(&log, &PLANAR_CHANGES, (0.05, 9.95));
+                    let p = <P4 as GeneratedModel<7, 7, 4, 2>>::Params::default();
+                    let t = out.fitted.iter().map(|f| p.get(f.name).unwrap()).collect();
+                    (out.fitted, t)
+                } else {
+                    let log =
+                        flight::<S4, 15, 14, 8, 3>(&(with_seed(spatial_calibration()) + &noise(&spatial_q, &spatial_v)));
+                    let out = fit::<S4, 15, 14, 8, 3>(&log, &SPATIAL_CHANGES, (0.05, 9.95));
+                    let p = <S4 as GeneratedModel<15, 14, 8, 3>>::Params::default();
+                    let t = out.fitted.iter().map(|f| p.get(f.name).unwrap()).collect();
+                    (out.fitted, t)
+                };
+                for (f, t) in fitted.iter().zip(&truth) {
+                    errors.push(((f.estimate - t) / t).abs());
+                    z.push((f.estimate - t) / f.std);
+                }
+            }
+            let largest = errors.iter().copied().fold(0.0, f64::max);
+            let (rms, within) = if factor == 0.0 {
+                ("-".to_string(), "-".to_string())
+            } else {
+                let rms = (z.iter().map(|z| z * z).sum::<f64>() / z.len() as f64).sqrt();
+                let within = z.iter().filter(|z| z.abs() < 2.0).count() as f64 / z.len() as f64;
+                (format!("{rms:.2}"), format!("{:.0} %", 100.0 * within))
+            };
+            println!(
+                "| {model} | {factor}x | {} ({} seeds) | {:.3} % | {rms} | {within} |",
+                z.len(),
+                seeds.len(),
+                100.0 * largest
+            );
+        }
+    }
 }
