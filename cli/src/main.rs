@@ -82,15 +82,16 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Fit model parameters to a flight log (CSV) by the equations of motion's residual, with
+    /// Fit model parameters to a flight log (CSV, ULog, MCAP) by the equations of motion's residual, with
     /// their uncertainty and what the log cannot separate; writes them as a --params file.
     Identify {
         #[arg(long, value_parser = model_arg())]
         model: String,
-        /// The log: a CSV with the model's column names (as `am estimate` reads it).
+        /// The log: any log `am estimate` reads (a CSV with the model's column names, a PX4
+        /// ULog, a rosbag2 MCAP bag, a CSV through a map).
         #[arg(long)]
         input: PathBuf,
-        /// A log map (flight-stack logs; not read by am identify yet).
+        /// The log map: a preset (px4, px4-ros2) or a TOML file; default the format's preset.
         #[arg(long)]
         map: Option<String>,
         /// The parameters to fit, comma-separated manifest names (e.g. base_mass,u1_thrust_scale).
@@ -104,9 +105,17 @@ enum Command {
         /// weight hung at the end effector: 0,-0.49); default zero.
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         known_force: Option<Vec<f64>>,
-        /// Half the differentiator's window [s].
+        /// Half the differentiator's window [s] (with --static: of the stillness test).
         #[arg(long, default_value_t = identify::Settings::default().half_window)]
         half_window: f64,
+        /// Static arm calibration: the arm's joint rows of the quasi-static poses (every speed's
+        /// mean within --static-speed) under their known tensions, the base's rows left out; the
+        /// log may be a CSV table of poses (no t: one pose per row; no speeds: still).
+        #[arg(long = "static")]
+        static_poses: bool,
+        /// With --static: the largest mean speed that counts as still [m/s, rad/s].
+        #[arg(long, default_value_t = identify::StaticPoses::default().max_speed, requires = "static_poses")]
+        static_speed: f64,
         #[command(flatten)]
         params: ParamArgs,
         /// The parameter file written (`name = value` lines, read by --params).
@@ -194,8 +203,23 @@ fn run(cli: Cli) -> Result<bool, String> {
             };
             estimator::with_model!(model.as_str(), estimate_model(&args)).ok_or_else(|| unknown(&model))?
         }
-        Command::Identify { model, input, map, fit, window, known_force, half_window, params, out } => {
+        Command::Identify {
+            model,
+            input,
+            map,
+            fit,
+            window,
+            known_force,
+            half_window,
+            static_poses,
+            static_speed,
+            params,
+            out,
+        } => {
             flightlog::settings::positive("--half-window", half_window)?;
+            if static_poses {
+                flightlog::settings::positive("--static-speed", static_speed)?;
+            }
             let args = IdentifyArgs {
                 fit: &fit,
                 windows: &window,
@@ -205,6 +229,7 @@ fn run(cli: Cli) -> Result<bool, String> {
                 input: &input,
                 map: &map,
                 out: &out,
+                static_speed: static_poses.then_some(static_speed),
             };
             estimator::with_model!(model.as_str(), identify_model(&args)).ok_or_else(|| unknown(&model))?
         }

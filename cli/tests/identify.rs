@@ -4,11 +4,15 @@
 //! tendon offset +10 %), the free flight before contact fitted, and every
 //! method's estimate of the whole log with the written parameter file.
 //!
+//! Then the same command on PX4 flight-stack logs (a ULog and its MCAP
+//! twin) and as a static arm calibration (a table of poses, a log of
+//! them).
+//!
 //! Fails on: a parameter file `--params` cannot read or that leaves out a
 //! fitted value, estimates that do not improve on the wrong model's, a
 //! calibrated model whose estimates are worse than 1.1x the exact model's,
-//! a report without the parameters or the residuals, a flight-stack log
-//! or a bad window accepted silently.
+//! a report without the parameters or the residuals, a bad window
+//! accepted silently (and each test's own list).
 
 use estimator::GeneratedModel;
 use std::path::{Path, PathBuf};
@@ -135,16 +139,92 @@ fn a_wrong_model_is_calibrated_and_its_estimates_match_the_exact_models() {
     }
 }
 
+const SPATIAL_FIT: &str =
+    "u1_thrust_scale,u2_thrust_scale,u3_thrust_scale,u4_thrust_scale,base_mass,a1_stiffness,tau_t1_offset";
+
+/// `am identify` of a spatial4 flight-stack log over `window` from the
+/// wrong start (the replay's thrust scales of 5 N -7 %, base mass +8 %,
+/// a1's stiffness -15 %, tau_t1's offset +10 %): (code, report, stderr,
+/// the file).
+fn identify_flight_log(log: &Path, window: &str, out: &Path) -> (i32, String, String, Option<toml::Table>) {
+    let replay = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/wall3d_px4_replay.toml");
+    let mut args = vec!["identify", "--model", "spatial4", "--input", log.to_str().unwrap(), "--params", replay];
+    for p in [
+        "u1_thrust_scale=4.65",
+        "u2_thrust_scale=4.65",
+        "u3_thrust_scale=4.65",
+        "u4_thrust_scale=4.65",
+        "base_mass=0.54",
+        "a1_stiffness=0.425",
+        "tau_t1_offset=0.055",
+    ] {
+        args.extend(["--param", p]);
+    }
+    args.extend(["--fit", SPATIAL_FIT, "--window", window, "--out", out.to_str().unwrap()]);
+    let (code, report, stderr) = am(&args);
+    let file = std::fs::read_to_string(out).ok().map(|f| toml::from_str(&f).unwrap());
+    (code, report, stderr, file)
+}
+
 #[test]
-fn what_am_identify_cannot_read_is_named() {
-    let ulog = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/wall3d_px4.ulg");
+fn a_px4_ulog_and_its_mcap_calibrate_alike_and_recover_the_truth() {
+    //! Fails on: a flight-stack log refused or read with its states held
+    //! (late by their own intervals: the thrust scales off by several per
+    //! cent at 100 Hz), NED/FRD not turned into the model's frames (the
+    //! thrust would point down), the two readers disagreeing.
+    let dir = scratch("px4");
+    let (code, _, stderr) = am(&["sim", "calibration3d_px4", "--format", "ulog,mcap", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let truth = [
+        ("u1_thrust_scale", 5.0),
+        ("u2_thrust_scale", 5.0),
+        ("u3_thrust_scale", 5.0),
+        ("u4_thrust_scale", 5.0),
+        ("base_mass", 0.5),
+        ("a1_stiffness", 0.5),
+        ("tau_t1_offset", 0.05),
+    ];
+    let mut files = Vec::new();
+    for log in ["calibration3d_px4.ulg", "calibration3d_px4.mcap"] {
+        let (code, report, stderr, file) =
+            identify_flight_log(&dir.join(log), "0.05:9.95", &dir.join(format!("{log}.toml")));
+        assert_eq!(code, 0, "{stderr}");
+        assert!(stderr.contains("interpolated"), "{stderr}");
+        assert!(
+            !stderr.contains("slower than"),
+            "the commands are logged at the controller's rate:
+{stderr}"
+        );
+        let file = file.unwrap();
+        for (name, value) in truth {
+            let estimate = file[name].as_float().unwrap();
+            assert!(
+                (estimate / value - 1.0).abs() < 0.01,
+                "{log}: {name} = {estimate}, truth {value}
+{report}"
+            );
+        }
+        files.push(file);
+    }
+    for (name, _) in truth {
+        let (a, b) = (files[0][name].as_float().unwrap(), files[1][name].as_float().unwrap());
+        // (The two hold the same float32 values; their clocks differ in the
+        // last digits: microseconds, nanoseconds.)
+        assert!((a / b - 1.0).abs() < 1e-6, "{name}: ULog {a}, MCAP {b}");
+    }
+}
+
+#[test]
+fn commands_logged_slower_than_the_state_are_warned_of() {
+    //! Fails on: a log whose motor commands are logged at PX4's default
+    //! 10 Hz calibrated without a word (its thrust scales come out several
+    //! times off), bad input accepted silently.
+    let ulog = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/wall3d_px4.ulg"));
     let dir = scratch("bad");
-    let out = dir.join("p.toml");
-    let (code, _, stderr) =
-        am(&["identify", "--model", "spatial4", "--input", ulog, "--fit", "base_mass", "--out", out.to_str().unwrap()]);
-    assert_ne!(code, 0);
-    assert!(stderr.contains("ULog") && stderr.contains("CSV"), "{stderr}");
-    assert!(!out.exists());
+    // The free flight before the wall.
+    let (_, _, stderr, _) = identify_flight_log(ulog, "0.05:2.0", &dir.join("p.toml"));
+    assert!(stderr.contains("motors (actuator_motors) logged at 10 Hz, slower than"), "{stderr}");
+    let out = dir.join("p2.toml");
     let csv = dir.join("empty.csv");
     std::fs::write(&csv, "t,x\n").unwrap();
     let (code, _, stderr) = am(&[
@@ -162,4 +242,120 @@ fn what_am_identify_cannot_read_is_named() {
     ]);
     assert_ne!(code, 0);
     assert!(stderr.contains("--window 3-4"), "{stderr}");
+    assert!(!out.exists());
+    let (code, _, stderr) = am(&[
+        "identify",
+        "--model",
+        "planar4",
+        "--input",
+        csv.to_str().unwrap(),
+        "--fit",
+        "base_mass",
+        "--map",
+        "px4",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("--map px4") && stderr.contains("is a CSV"), "{stderr}");
+}
+
+/// planar4 hovering while its tendons hold `tension`, simulated by `am
+/// sim`: the measured state, inputs and time of the last 1.5 s of 4 s
+/// (the arm settled).
+fn still_pose(dir: &Path, k: usize, tension: [f64; 2]) -> Vec<Vec<f64>> {
+    let scenario = include_str!("../../scenarios/wall.toml")
+        .replace("duration = 10.0", "duration = 4.0")
+        .replace("position = [3.0, 1.0]", "position = [0.0, 0.0]")
+        .replace("tension = [4.0, 0.0]", &format!("tension = [{:?}, {:?}]", tension[0], tension[1]))
+        .replace("seed = 1", &format!("seed = {}", k + 1));
+    let file = dir.join(format!("pose{k}.toml"));
+    std::fs::write(&file, scenario).unwrap();
+    let out = dir.join(format!("pose{k}"));
+    let (code, _, stderr) = am(&["sim", file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let sim = table(&out.join(format!("pose{k}.csv")));
+    let names: Vec<String> = estimator::planar4::Planar4::COORDINATES
+        .iter()
+        .chain(estimator::planar4::Planar4::VELOCITIES.iter())
+        .map(|c| format!("{c}_measured"))
+        .chain(["u1", "u2", "tau_t1", "tau_t2"].map(String::from))
+        .collect();
+    let t = column(&sim, "t");
+    let columns: Vec<Vec<f64>> = names.iter().map(|n| column(&sim, n)).collect();
+    (0..t.len())
+        .filter(|&i| t[i] >= 2.5)
+        .map(|i| std::iter::once(t[i]).chain(columns.iter().map(|c| c[i])).collect())
+        .collect()
+}
+
+#[test]
+fn a_static_calibration_from_a_table_of_poses_and_from_a_log() {
+    //! Fails on: --static not reading a table without t or speeds, a
+    //! table's rows merged into one pose, a log's poses not found, the
+    //! base's rows let in (the hover thrust would then need fitting).
+    let dir = scratch("static");
+    let tensions = [[0.0, 0.0], [2.0, 0.0], [4.0, 0.0], [0.0, 3.0], [3.0, 3.0], [5.0, 1.0], [1.0, 5.0]];
+    let poses: Vec<Vec<Vec<f64>>> = tensions.iter().enumerate().map(|(k, t)| still_pose(&dir, k, *t)).collect();
+    let coordinates = estimator::planar4::Planar4::COORDINATES;
+    // The table: each pose's mean coordinates and its inputs; no t, no speeds.
+    let mut text =
+        coordinates.iter().chain(["u1", "u2", "tau_t1", "tau_t2"].iter()).copied().collect::<Vec<_>>().join(",");
+    text.push('\n');
+    for pose in &poses {
+        let n = pose.len() as f64;
+        let mean: Vec<f64> = (1..=coordinates.len()).map(|j| pose.iter().map(|r| r[j]).sum::<f64>() / n).collect();
+        let inputs = &pose[0][1 + 2 * coordinates.len()..];
+        text += &mean.iter().chain(inputs).map(|x| format!("{x:?}")).collect::<Vec<_>>().join(",");
+        text.push('\n');
+    }
+    let table_file = dir.join("poses.csv");
+    std::fs::write(&table_file, text).unwrap();
+    // The log: the poses one after the other, 1 s apart, every column.
+    let velocities = estimator::planar4::Planar4::VELOCITIES;
+    let mut log = std::iter::once("t")
+        .chain(coordinates.iter().copied())
+        .chain(velocities.iter().copied())
+        .chain(["u1", "u2", "tau_t1", "tau_t2"])
+        .collect::<Vec<_>>()
+        .join(",");
+    log.push('\n');
+    for (k, pose) in poses.iter().enumerate() {
+        for row in pose {
+            let mut r = row.clone();
+            r[0] += 3.0 * k as f64;
+            log += &r.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(",");
+            log.push('\n');
+        }
+    }
+    let log_file = dir.join("poses_log.csv");
+    std::fs::write(&log_file, log).unwrap();
+
+    for input in [&table_file, &log_file] {
+        let out = dir.join("static.toml");
+        let (code, report, stderr) = am(&[
+            "identify",
+            "--model",
+            "planar4",
+            "--input",
+            input.to_str().unwrap(),
+            "--static",
+            "--fit",
+            "joint1_stiffness,tau_t1_offset",
+            "--param",
+            "joint1_stiffness=0.425",
+            "--param",
+            "tau_t1_offset=0.055",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        assert!(report.contains(&format!("in {} windows", tensions.len())), "one pose per tension pair:\n{report}");
+        assert!(!report.contains("  x  "), "a base row in a static fit:\n{report}");
+        let written: toml::Table = toml::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        for (name, truth) in [("joint1_stiffness", 0.5), ("tau_t1_offset", 0.05)] {
+            let value = written[name].as_float().unwrap();
+            assert!((value / truth - 1.0).abs() < 0.01, "{}: {name} = {value}\n{report}", input.display());
+        }
+    }
 }

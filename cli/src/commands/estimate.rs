@@ -71,17 +71,9 @@ pub fn estimate_model<
     } else {
         Format::of_file(args.input).map_err(|e| format!("{origin}: cannot open: {e}"))?
     };
-    if format != Format::Csv || args.map.is_some() {
+    if super::flight::is_mapped(&origin, format, args.map.as_deref())? {
         if origin == "-" {
             return Err("--map: a mapped log is read from a file (it is read twice), not stdin".into());
-        }
-        if format == Format::Csv && args.map.as_deref().is_some_and(|m| flightlog::logmap::presets::NAMES.contains(&m))
-        {
-            return Err(format!(
-                "--map {}: {origin} is a CSV; the presets read a ULog or an MCAP bag. Give a map file whose \
-                 topics are `csv`, or no map for a CSV with the model's column names",
-                args.map.as_deref().unwrap_or("")
-            ));
         }
         return flight_log(args, model, &settings, format);
     }
@@ -128,20 +120,8 @@ fn flight_log<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
     format: Format,
 ) -> Result<bool, String> {
     let origin = args.input.display().to_string();
-    let flightlog::source::Mapped { index, damaged, map_name, map: mut compiled } =
-        flightlog::source::open_mapped::<G, NQ, NV, NU, NF>(args.input, format, args.map.as_deref())?;
-    eprintln!("{origin}: {} log, map {map_name}", format.name());
-    for note in &compiled.notes {
-        eprintln!("{origin}: {note}");
-    }
-    if let Some(w) = &damaged {
-        eprintln!("{origin}: warning: {w}");
-    }
-    for w in flightlog::logmap::rotors::check(&model, &index) {
-        eprintln!("{origin}: warning: {w}");
-    }
-    let topics = compiled.topics().into_iter().collect();
-    let messages = flightlog::source::messages(args.input, format, &topics)?;
+    let (flightlog::source::Mapped { index, damaged, map: mut compiled, .. }, messages) =
+        super::flight::open(args.input, format, args.map.as_deref(), &model)?;
     let extra = flightlog::multirate::extra_columns(&compiled, args.method, settings);
     let mut out = flightlog::output::Stream::open(args.out, &[args.input])?;
     let mut writer = EstimateWriter::with_extra(out.writer(), &G::FORCE_AXES, &extra)

@@ -6,13 +6,18 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use estimator::{GeneratedModel, Parameters};
-use flightlog::csv_log::CsvLog;
+use flightlog::csv_log::{CsvLog, LogSample};
+use flightlog::logmap::{Channel, CompiledMap, LogIndex};
 use flightlog::message::Format;
+use flightlog::source::Mapped;
 use sim::params::Overrides;
 
 /// The memory the log's rows may take [bytes]: 1 GiB, about 3 h of a
 /// spatial4 log at 1 kHz (a fit uses at most 100,000 of its samples).
 const MAX_LOG_BYTES: usize = 1 << 30;
+
+/// Warnings printed before the rest are only counted.
+const MAX_WARNINGS_SHOWN: usize = 20;
 
 /// What `am identify` was asked for, beside the model.
 pub struct IdentifyArgs<'a> {
@@ -28,10 +33,12 @@ pub struct IdentifyArgs<'a> {
     pub overrides: Overrides,
     /// The log.
     pub input: &'a Path,
-    /// `--map` (flight-stack logs, not read by `am identify` yet).
+    /// `--map`: a preset's name or a TOML file (flight-stack logs).
     pub map: &'a Option<String>,
     /// The parameter file written.
     pub out: &'a Path,
+    /// `--static`: a static arm calibration, with `--static-speed`.
+    pub static_speed: Option<f64>,
 }
 
 /// `T0:T1` as seconds.
@@ -56,33 +63,65 @@ pub fn identify_model<
     let origin = args.input.display().to_string();
     let model = args.overrides.model::<G, NQ, NV, NU, NF>()?;
     let format = Format::of_file(args.input).map_err(|e| format!("{origin}: cannot open: {e}"))?;
-    if format != Format::Csv || args.map.is_some() {
-        return Err(format!(
-            "{origin}: am identify reads a CSV with the model's column names so far; replay a {} log through \
-             `am estimate` or convert it first (flight-stack logs are next)",
-            format.name()
-        ));
-    }
     let windows = args.windows.iter().map(|w| window(w)).collect::<Result<Vec<_>, _>>()?;
     // Decided before anything is read: the output never replaces the log.
     let mut out = flightlog::output::Stream::open(args.out, &[args.input])?;
-    let file = std::fs::File::open(args.input).map_err(|e| format!("{origin}: cannot open: {e}"))?;
-    let mut log = CsvLog::<_, G, NQ, NV, NU, NF>::open(std::io::BufReader::new(file))
-        .map_err(|p| format!("{origin}: {}", p.join("; ")))?;
-    let max_rows = MAX_LOG_BYTES / std::mem::size_of::<flightlog::csv_log::LogSample<NQ, NV, NU, NF>>();
+    let max_rows = MAX_LOG_BYTES / std::mem::size_of::<LogSample<NQ, NV, NU, NF>>();
+    let too_long = || format!("{origin}: more than {max_rows} samples (1 GiB held); give a shorter log");
     let mut samples = Vec::new();
-    while let Some(next) = log.next_sample() {
-        let sample = next.map_err(|p| format!("{origin}: {}", p.join("; ")))?;
-        if samples.len() >= max_rows {
-            return Err(format!("{origin}: more than {max_rows} rows (1 GiB held); give a shorter log"));
+    let mut rows_are_poses = false;
+    if super::flight::is_mapped(&origin, format, args.map.as_deref())? {
+        let (Mapped { index, map: mut compiled, .. }, messages) =
+            super::flight::open(args.input, format, args.map.as_deref(), &model)?;
+        for w in slow_inputs(&compiled, &index) {
+            eprintln!("{origin}: warning: {w}");
         }
-        samples.push(sample);
+        let mut warnings = 0usize;
+        samples = flightlog::multirate::interpolated_samples::<G, NQ, NV, NU, NF>(
+            &mut compiled,
+            &index,
+            messages,
+            max_rows,
+            &mut |w| {
+                warnings += 1;
+                if warnings <= MAX_WARNINGS_SHOWN {
+                    eprintln!("{origin}: warning: {w}");
+                }
+            },
+        )
+        .map_err(|problems| format!("{origin}: {}", problems.join("; ")))?;
+        if warnings > MAX_WARNINGS_SHOWN {
+            eprintln!("{origin}: {} more warning(s) not shown", warnings - MAX_WARNINGS_SHOWN);
+        }
+        eprintln!(
+            "{origin}: {} samples, one at every instant of any sensor, each state interpolated between its own \
+             samples, each input held from its own",
+            samples.len()
+        );
+    } else {
+        let file = std::fs::File::open(args.input).map_err(|e| format!("{origin}: cannot open: {e}"))?;
+        let reader = std::io::BufReader::new(file);
+        let mut log = if args.static_speed.is_some() {
+            CsvLog::<_, G, NQ, NV, NU, NF>::open_poses(reader)
+        } else {
+            CsvLog::<_, G, NQ, NV, NU, NF>::open(reader)
+        }
+        .map_err(|p| format!("{origin}: {}", p.join("; ")))?;
+        rows_are_poses = !log.has_times();
+        while let Some(next) = log.next_sample() {
+            let sample = next.map_err(|p| format!("{origin}: {}", p.join("; ")))?;
+            if samples.len() >= max_rows {
+                return Err(too_long());
+            }
+            samples.push(sample);
+        }
     }
     let settings = identify::Settings {
         fit: args.fit.to_vec(),
         windows,
         known_force: args.known_force.clone(),
         half_window: args.half_window,
+        static_poses: args.static_speed.map(|max_speed| identify::StaticPoses { max_speed, rows_are_poses }),
         ..identify::Settings::default()
     };
     let started = std::time::Instant::now();
@@ -106,6 +145,40 @@ pub fn identify_model<
     Ok(true)
 }
 
+/// The input channels logged slower than the fastest state channel. The
+/// fit holds each command from its sample to the next, as a controller
+/// applies it; a command logged slower than the controller ran misstates
+/// the input in between (measured: motors logged at 10 Hz under a 1 kHz
+/// controller put the thrust scales off by a factor of four).
+fn slow_inputs(map: &CompiledMap, index: &LogIndex) -> Vec<String> {
+    let rate = |c: Channel| map.topic(c).and_then(|t| index.rate(t));
+    let channels = map.channels();
+    let Some((fastest, state_rate)) = channels
+        .iter()
+        .filter(|c| c.is_state())
+        .filter_map(|&c| Some((c, rate(c)?)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+    else {
+        return Vec::new();
+    };
+    channels
+        .iter()
+        .filter(|c| matches!(c, Channel::Motors | Channel::Tendons))
+        .filter_map(|&c| Some((c, rate(c)?)))
+        .filter(|(_, r)| *r < 0.9 * state_rate)
+        .map(|(c, r)| {
+            format!(
+                "{} ({}) logged at {r:.0} Hz, slower than {} at {state_rate:.0} Hz: each command is held to the next, \
+                 which misstates the input if the controller ran faster and biases the fit (thrust scales, masses); \
+                 log the commands at the controller's rate for calibration",
+                c.name(),
+                map.topic(c).unwrap_or("?"),
+                fastest.name()
+            )
+        })
+        .collect()
+}
+
 /// The report: the estimates, the residuals, what cannot be separated.
 fn report<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     origin: &str,
@@ -125,6 +198,9 @@ fn report<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, c
     let _ = writeln!(s, "\nresidual RMS per row of the equations [N or N m, kernel-weighted]:");
     for row in &r.rows {
         let _ = writeln!(s, "  {:<8} {:>12.4e} -> {:>12.4e}", row.speed, row.before, row.after);
+    }
+    if let Some(note) = &r.stopped {
+        let _ = writeln!(s, "\nwarning: {note}");
     }
     if r.inseparable.is_empty() {
         let _ = writeln!(s, "\nevery fitted parameter is separated by this log");

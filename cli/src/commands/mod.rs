@@ -2,6 +2,7 @@
 //! `main.rs` dispatches to by name.
 
 pub mod estimate;
+pub mod flight;
 pub mod identify;
 pub mod simulate;
 pub mod study;

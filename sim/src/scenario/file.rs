@@ -13,6 +13,7 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("wall", include_str!("../../../scenarios/wall.toml")),
     ("wall3d", include_str!("../../../scenarios/wall3d.toml")),
     ("wall3d_px4", include_str!("../../../scenarios/wall3d_px4.toml")),
+    ("calibration3d_px4", include_str!("../../../scenarios/calibration3d_px4.toml")),
 ];
 
 /// The largest scenario file read [bytes].
