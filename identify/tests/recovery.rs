@@ -255,3 +255,4 @@ fn study_over_noise_levels() {
         }
     }
 }
+
