@@ -35,8 +35,11 @@ check-generated: $(STAMP)
 
 test: test-codegen test-rust test-logs test-python
 
+# The Python binding has no Rust tests (its suite is test-python's); leaving
+# it out here saves compiling it twice, since maturin builds it with its own
+# PyO3 configuration anyway.
 test-rust:
-	cargo test --workspace --release
+	cargo test --workspace --release --exclude am-python
 
 # Needs target/release/am, which test-rust builds.
 test-logs: $(LOGS_STAMP) test-rust

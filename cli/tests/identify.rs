@@ -227,37 +227,17 @@ fn commands_logged_slower_than_the_state_are_warned_of() {
     let out = dir.join("p2.toml");
     let csv = dir.join("empty.csv");
     std::fs::write(&csv, "t,x\n").unwrap();
-    let (code, _, stderr) = am(&[
-        "identify",
-        "--model",
-        "planar4",
-        "--input",
-        csv.to_str().unwrap(),
-        "--fit",
-        "base_mass",
-        "--window",
-        "3-4",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_ne!(code, 0);
-    assert!(stderr.contains("--window 3-4"), "{stderr}");
-    assert!(!out.exists());
-    let (code, _, stderr) = am(&[
-        "identify",
-        "--model",
-        "planar4",
-        "--input",
-        csv.to_str().unwrap(),
-        "--fit",
-        "base_mass",
-        "--map",
-        "px4",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_ne!(code, 0);
-    assert!(stderr.contains("--map px4") && stderr.contains("is a CSV"), "{stderr}");
+    // Each bad flag named, nothing written.
+    for (flags, needles) in [(["--window", "3-4"], ["--window 3-4", ""]), (["--map", "px4"], ["--map px4", "is a CSV"])]
+    {
+        let mut args = vec!["identify", "--model", "planar4", "--input", csv.to_str().unwrap(), "--fit", "base_mass"];
+        args.extend(flags);
+        args.extend(["--out", out.to_str().unwrap()]);
+        let (code, _, stderr) = am(&args);
+        assert_ne!(code, 0);
+        assert!(needles.iter().all(|n| stderr.contains(n)), "{stderr}");
+        assert!(!out.exists());
+    }
 }
 
 /// planar4 hovering while its tendons hold `tension`, simulated by `am

@@ -10,9 +10,7 @@
 //! beyond its stated deviation, a deviation that claims more than either
 //! delivers.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use estimator::{Fresh, GeneratedModel, KalmanFilter, KalmanSettings, Model, Parameters};
 use flightlog::csv_log::LogSample;
 use identify::{identify, Settings};

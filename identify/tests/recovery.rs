@@ -11,9 +11,7 @@
 //! outside two deviations), and a separability analysis that misses the
 //! mass / thrust-scale ambiguity of a hover.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use estimator::{GeneratedModel, Model, Parameters};
 use flightlog::csv_log::LogSample;
 use identify::{identify, Settings};
@@ -218,16 +216,19 @@ fn study_over_noise_levels() {
             let (mut errors, mut z) = (Vec::new(), Vec::new());
             for &seed in &seeds {
                 let with_seed = |text: String| text.replace("seed = 1", &format!("seed = {seed}"));
-                let noise = |q: &[f64], v: &[f64]| if factor == 0.0 { String::new() } else { scaled_noise(q, v, factor) };
+                let noise =
+                    |q: &[f64], v: &[f64]| if factor == 0.0 { String::new() } else { scaled_noise(q, v, factor) };
                 let (fitted, truth): (Vec<identify::Fitted>, Vec<f64>) = if model == "planar4" {
-                    let log = flight::<P4, 7, 7, 4, 2>(&(with_seed(planar_calibration()) + &noise(&planar.0, &planar.1)));
+                    let log =
+                        flight::<P4, 7, 7, 4, 2>(&(with_seed(planar_calibration()) + &noise(&planar.0, &planar.1)));
                     let out = fit::<P4, 7, 7, 4, 2>(&log, &PLANAR_CHANGES, (0.05, 9.95));
                     let p = <P4 as GeneratedModel<7, 7, 4, 2>>::Params::default();
                     let t = out.fitted.iter().map(|f| p.get(f.name).unwrap()).collect();
                     (out.fitted, t)
                 } else {
-                    let log =
-                        flight::<S4, 15, 14, 8, 3>(&(with_seed(spatial_calibration()) + &noise(&spatial_q, &spatial_v)));
+                    let log = flight::<S4, 15, 14, 8, 3>(
+                        &(with_seed(spatial_calibration()) + &noise(&spatial_q, &spatial_v)),
+                    );
                     let out = fit::<S4, 15, 14, 8, 3>(&log, &SPATIAL_CHANGES, (0.05, 9.95));
                     let p = <S4 as GeneratedModel<15, 14, 8, 3>>::Params::default();
                     let t = out.fitted.iter().map(|f| p.get(f.name).unwrap()).collect();
@@ -255,4 +256,3 @@ fn study_over_noise_levels() {
         }
     }
 }
-

@@ -11,9 +11,7 @@
 //! pose, deviations that claim more than the noise allows, and a single
 //! tension level's stiffness / offset ambiguity not reported.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use estimator::{GeneratedModel, Model, Parameters};
 use flightlog::csv_log::LogSample;
 use identify::{identify, Settings, StaticPoses};
