@@ -35,11 +35,11 @@ check-generated: $(STAMP)
 
 test: test-codegen test-rust test-logs test-python
 
-# The Python binding has no Rust tests (its suite is test-python's); leaving
-# it out here saves compiling it twice, since maturin builds it with its own
-# PyO3 configuration anyway.
+# The whole workspace, the Python binding included though it has no Rust
+# tests: its features are then unified with the rest, and maturin's build
+# of it (test-python) reuses every crate built here but PyO3's.
 test-rust:
-	cargo test --workspace --release --exclude am-python
+	cargo test --workspace --release
 
 # Needs target/release/am, which test-rust builds.
 test-logs: $(LOGS_STAMP) test-rust

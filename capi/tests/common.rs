@@ -13,12 +13,12 @@ pub fn capi() -> PathBuf {
 }
 
 /// libam.a of the test's own profile, brought up to date now, so that one
-/// left by an earlier build is never linked stale. The build is the one
-/// `make test` runs the tests with (`cargo test --workspace --exclude
-/// am-python`: the same crates and features, the dev-dependencies'
-/// included), so after it there is nothing to do but check; `-p am-capi`
-/// alone would rebuild the estimator and its generated C under other
-/// features (96 s in CI), `--lib` alone the Python binding (39 s).
+/// left by an earlier build is never linked stale. `--workspace --lib
+/// --tests` is the build `cargo test --workspace` runs the tests with (the
+/// same crates and features, the dev-dependencies' included), so after it
+/// there is nothing to do but check; `-p am-capi` alone would rebuild the
+/// estimator and its generated C under other features (96 s in CI),
+/// `--lib` alone the Python binding (39 s).
 pub fn library() -> PathBuf {
     static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     BUILT
@@ -26,18 +26,14 @@ pub fn library() -> PathBuf {
             let exe = std::env::current_exe().unwrap();
             let profile_dir = exe.parent().and_then(Path::parent).unwrap().to_path_buf();
             let mut cargo = Command::new(env!("CARGO"));
-            cargo.args(["build", "--workspace", "--exclude", "am-python", "--lib", "--tests"]).current_dir(capi());
+            cargo.args(["build", "--workspace", "--lib", "--tests"]).current_dir(capi());
             if profile_dir.file_name().is_some_and(|p| p == "release") {
                 cargo.arg("--release");
             }
             let status = cargo.status().expect("cargo runs");
-            assert!(status.success(), "cargo build --workspace --exclude am-python --lib --tests failed");
+            assert!(status.success(), "cargo build --workspace --lib --tests failed");
             let lib = profile_dir.join("libam.a");
-            assert!(
-                lib.is_file(),
-                "{} is missing after cargo build --workspace --exclude am-python --lib --tests",
-                lib.display()
-            );
+            assert!(lib.is_file(), "{} is missing after cargo build --workspace --lib --tests", lib.display());
             lib
         })
         .clone()
