@@ -110,7 +110,7 @@ enum Command {
         half_window: f64,
         /// Static arm calibration: the arm's joint rows of the quasi-static poses (every speed's
         /// mean within --static-speed) under their known tensions, the base's rows left out; the
-        /// log may be a CSV table of poses (no t: one pose per row; no speeds: still).
+        /// log may be a CSV table of poses (no t or no speeds: one still pose per row).
         #[arg(long = "static")]
         static_poses: bool,
         /// With --static: the largest mean speed that counts as still [m/s, rad/s].

@@ -272,8 +272,9 @@ fn still_pose(dir: &Path, k: usize, tension: [f64; 2]) -> Vec<Vec<f64>> {
 #[test]
 fn a_static_calibration_from_a_table_of_poses_and_from_a_log() {
     //! Fails on: --static not reading a table without t or speeds, a
-    //! table's rows merged into one pose, a log's poses not found, the
-    //! base's rows let in (the hover thrust would then need fitting).
+    //! table's rows merged into one pose (with or without times), a log's
+    //! poses not found, the base's rows let in (the hover thrust would
+    //! then need fitting).
     let dir = scratch("static");
     let tensions = [[0.0, 0.0], [2.0, 0.0], [4.0, 0.0], [0.0, 3.0], [3.0, 3.0], [5.0, 1.0], [1.0, 5.0]];
     let poses: Vec<Vec<Vec<f64>>> = tensions.iter().enumerate().map(|(k, t)| still_pose(&dir, k, *t)).collect();
@@ -290,7 +291,12 @@ fn a_static_calibration_from_a_table_of_poses_and_from_a_log() {
         text.push('\n');
     }
     let table_file = dir.join("poses.csv");
-    std::fs::write(&table_file, text).unwrap();
+    std::fs::write(&table_file, &text).unwrap();
+    // The same table with the time each pose was taken: still a pose per row.
+    let timed: Vec<String> =
+        text.lines().enumerate().map(|(k, l)| if k == 0 { format!("t,{l}") } else { format!("{k}.0,{l}") }).collect();
+    let timed_file = dir.join("poses_timed.csv");
+    std::fs::write(&timed_file, timed.join("\n") + "\n").unwrap();
     // The log: the poses one after the other, 1 s apart, every column.
     let velocities = estimator::planar4::Planar4::VELOCITIES;
     let mut log = std::iter::once("t")
@@ -311,7 +317,7 @@ fn a_static_calibration_from_a_table_of_poses_and_from_a_log() {
     let log_file = dir.join("poses_log.csv");
     std::fs::write(&log_file, log).unwrap();
 
-    for input in [&table_file, &log_file] {
+    for input in [&table_file, &timed_file, &log_file] {
         let out = dir.join("static.toml");
         let (code, report, stderr) = am(&[
             "identify",

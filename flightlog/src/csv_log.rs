@@ -101,6 +101,11 @@ impl<
         self.columns.t.is_some()
     }
 
+    /// Whether the log has the speeds' columns (a table of poses may not).
+    pub fn has_speeds(&self) -> bool {
+        self.columns.v.is_some()
+    }
+
     /// Whether the log has the accelerometer's columns.
     pub fn has_accelerometer(&self) -> bool {
         self.columns.acc.is_some()

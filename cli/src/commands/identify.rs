@@ -66,13 +66,58 @@ pub fn identify_model<
     let windows = args.windows.iter().map(|w| window(w)).collect::<Result<Vec<_>, _>>()?;
     // Decided before anything is read: the output never replaces the log.
     let mut out = flightlog::output::Stream::open(args.out, &[args.input])?;
+    let (samples, rows_are_poses) = read_samples(args, &model, format)?;
+    let settings = identify::Settings {
+        fit: args.fit.to_vec(),
+        windows,
+        known_force: args.known_force.clone(),
+        half_window: args.half_window,
+        static_poses: args.static_speed.map(|max_speed| identify::StaticPoses { max_speed, rows_are_poses }),
+        ..identify::Settings::default()
+    };
+    let started = std::time::Instant::now();
+    let result = identify::identify(&model, &samples, &settings).map_err(|e| format!("{origin}: {e}"))?;
+    print!("{}", report::<G, NQ, NV, NU, NF>(&origin, &result, started.elapsed().as_secs_f64()));
+    // Every parameter that differs from the geometry file's: the starting
+    // overrides and the estimates, so that `--params` rebuilds this model.
+    let defaults = G::Params::default();
+    let mut text = format!("# am identify --model {} --input {origin} --fit {}\n", G::NAME, args.fit.join(","));
+    for (spec, (value, default)) in
+        G::Params::specs().iter().zip(result.params.as_slice().iter().zip(defaults.as_slice()))
+    {
+        if value != default {
+            let _ = writeln!(text, "{} = {value:?}", spec.name);
+        }
+    }
+    let io = |e: std::io::Error| format!("{}: {e}", args.out.display());
+    out.writer().write_all(text.as_bytes()).map_err(io)?;
+    out.commit().map_err(io)?;
+    println!("wrote {}", args.out.display());
+    Ok(true)
+}
+
+/// The log's samples, and whether each is a pose of its own (a table of
+/// poses with no times or no speeds, which says nothing of when the arm
+/// moved).
+fn read_samples<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    args: &IdentifyArgs<'_>,
+    model: &estimator::Model<G, NQ, NV, NU, NF>,
+    format: Format,
+) -> Result<(Vec<LogSample<NQ, NV, NU, NF>>, bool), String> {
+    let origin = args.input.display().to_string();
     let max_rows = MAX_LOG_BYTES / std::mem::size_of::<LogSample<NQ, NV, NU, NF>>();
     let too_long = || format!("{origin}: more than {max_rows} samples (1 GiB held); give a shorter log");
     let mut samples = Vec::new();
     let mut rows_are_poses = false;
     if super::flight::is_mapped(&origin, format, args.map.as_deref())? {
         let (Mapped { index, map: mut compiled, .. }, messages) =
-            super::flight::open(args.input, format, args.map.as_deref(), &model)?;
+            super::flight::open(args.input, format, args.map.as_deref(), model)?;
         for w in slow_inputs(&compiled, &index) {
             eprintln!("{origin}: warning: {w}");
         }
@@ -107,7 +152,7 @@ pub fn identify_model<
             CsvLog::<_, G, NQ, NV, NU, NF>::open(reader)
         }
         .map_err(|p| format!("{origin}: {}", p.join("; ")))?;
-        rows_are_poses = !log.has_times();
+        rows_are_poses = !log.has_times() || !log.has_speeds();
         while let Some(next) = log.next_sample() {
             let sample = next.map_err(|p| format!("{origin}: {}", p.join("; ")))?;
             if samples.len() >= max_rows {
@@ -116,40 +161,14 @@ pub fn identify_model<
             samples.push(sample);
         }
     }
-    let settings = identify::Settings {
-        fit: args.fit.to_vec(),
-        windows,
-        known_force: args.known_force.clone(),
-        half_window: args.half_window,
-        static_poses: args.static_speed.map(|max_speed| identify::StaticPoses { max_speed, rows_are_poses }),
-        ..identify::Settings::default()
-    };
-    let started = std::time::Instant::now();
-    let result = identify::identify(&model, &samples, &settings).map_err(|e| format!("{origin}: {e}"))?;
-    print!("{}", report::<G, NQ, NV, NU, NF>(&origin, &result, started.elapsed().as_secs_f64()));
-    // Every parameter that differs from the geometry file's: the starting
-    // overrides and the estimates, so that `--params` rebuilds this model.
-    let defaults = G::Params::default();
-    let mut text = format!("# am identify --model {} --input {origin} --fit {}\n", G::NAME, args.fit.join(","));
-    for (spec, (value, default)) in
-        G::Params::specs().iter().zip(result.params.as_slice().iter().zip(defaults.as_slice()))
-    {
-        if value != default {
-            let _ = writeln!(text, "{} = {value:?}", spec.name);
-        }
-    }
-    let io = |e: std::io::Error| format!("{}: {e}", args.out.display());
-    out.writer().write_all(text.as_bytes()).map_err(io)?;
-    out.commit().map_err(io)?;
-    println!("wrote {}", args.out.display());
-    Ok(true)
+    Ok((samples, rows_are_poses))
 }
 
 /// The input channels logged slower than the fastest state channel. The
 /// fit holds each command from its sample to the next, as a controller
 /// applies it; a command logged slower than the controller ran misstates
 /// the input in between (measured: motors logged at 10 Hz under a 1 kHz
-/// controller put the thrust scales off by a factor of four).
+/// controller put the thrust scales at 17-33 % of the truth).
 fn slow_inputs(map: &CompiledMap, index: &LogIndex) -> Vec<String> {
     let rate = |c: Channel| map.topic(c).and_then(|t| index.rate(t));
     let channels = map.channels();
