@@ -10,10 +10,8 @@ use sim::params::Overrides;
 use flightlog::message::Format;
 use flightlog::replay::EstimateWriter;
 
+use super::flight::{unshown_warnings, warn};
 use crate::args::KalmanArgs;
-
-/// Warnings printed before the rest are only counted.
-const MAX_WARNINGS_SHOWN: usize = 50;
 
 /// What `am estimate` was asked for, beside the model.
 pub struct EstimateArgs<'a> {
@@ -149,14 +147,6 @@ fn flight_log<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
     Ok(true)
 }
 
-/// Prints a warning, up to [`MAX_WARNINGS_SHOWN`] of them, and counts it.
-fn warn(origin: &str, count: &mut usize, w: String) {
-    *count += 1;
-    if *count <= MAX_WARNINGS_SHOWN {
-        eprintln!("{origin}: warning: {w}");
-    }
-}
-
 /// A replay's end: its problems printed (the output is then not kept) or
 /// the rows flushed; the number of rows.
 fn conclude<W: io::Write>(
@@ -175,9 +165,7 @@ fn conclude<W: io::Write>(
             return Err(format!("{origin}: {} problem(s); {} was not written", problems.len(), args.out.display()));
         }
     };
-    if warnings > MAX_WARNINGS_SHOWN {
-        eprintln!("{origin}: {} more warning(s) not shown", warnings - MAX_WARNINGS_SHOWN);
-    }
+    unshown_warnings(origin, warnings);
     writer.flush().map_err(|e| format!("{}: {e}", args.out.display()))?;
     Ok(rows)
 }

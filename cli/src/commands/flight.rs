@@ -1,7 +1,7 @@
 //! A flight-stack log (a ULog, an MCAP bag, or a CSV through a map file)
 //! opened for a model, the same way for every command that reads one:
 //! the map compiled against the log, and what the map and the first pass
-//! found said on stderr.
+//! found said on stderr, and the warnings of its replay counted and capped.
 
 use std::path::Path;
 
@@ -46,4 +46,23 @@ pub fn open<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize,
     let topics = mapped.map.topics().into_iter().collect();
     let messages = flightlog::source::messages(input, format, &topics)?;
     Ok((mapped, messages))
+}
+
+/// Warnings printed before the rest are only counted.
+pub const MAX_WARNINGS_SHOWN: usize = 50;
+
+/// Prints a warning about `origin`, up to [`MAX_WARNINGS_SHOWN`] of them,
+/// and counts it.
+pub fn warn(origin: &str, count: &mut usize, w: String) {
+    *count += 1;
+    if *count <= MAX_WARNINGS_SHOWN {
+        eprintln!("{origin}: warning: {w}");
+    }
+}
+
+/// Says how many of `count` warnings [`warn`] did not print.
+pub fn unshown_warnings(origin: &str, count: usize) {
+    if count > MAX_WARNINGS_SHOWN {
+        eprintln!("{origin}: {} more warning(s) not shown", count - MAX_WARNINGS_SHOWN);
+    }
 }

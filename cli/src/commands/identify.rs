@@ -16,9 +16,6 @@ use sim::params::Overrides;
 /// spatial4 log at 1 kHz (a fit uses at most 100,000 of its samples).
 const MAX_LOG_BYTES: usize = 1 << 30;
 
-/// Warnings printed before the rest are only counted.
-const MAX_WARNINGS_SHOWN: usize = 20;
-
 /// What `am identify` was asked for, beside the model.
 pub struct IdentifyArgs<'a> {
     /// The parameters to fit.
@@ -127,17 +124,10 @@ fn read_samples<
             &index,
             messages,
             max_rows,
-            &mut |w| {
-                warnings += 1;
-                if warnings <= MAX_WARNINGS_SHOWN {
-                    eprintln!("{origin}: warning: {w}");
-                }
-            },
+            &mut |w| super::flight::warn(&origin, &mut warnings, w),
         )
         .map_err(|problems| format!("{origin}: {}", problems.join("; ")))?;
-        if warnings > MAX_WARNINGS_SHOWN {
-            eprintln!("{origin}: {} more warning(s) not shown", warnings - MAX_WARNINGS_SHOWN);
-        }
+        super::flight::unshown_warnings(&origin, warnings);
         eprintln!(
             "{origin}: {} samples, one at every instant of any sensor, each state interpolated between its own \
              samples, each input held from its own",
