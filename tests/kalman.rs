@@ -24,7 +24,13 @@ use sim::plant::{InputHold, Plant, PlantState};
 /// base drifts and turns (hexa3, whose zero configuration is no
 /// equilibrium, tumbles within a second), so the flight is kept short.
 #[allow(clippy::type_complexity)]
-fn flight<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+pub(crate) fn flight<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
     model: &Model<G, NQ, NV, NU, NF>,
     f: SVector<f64, NF>,
 ) -> Vec<(f64, SVector<f64, NQ>, SVector<f64, NV>, SVector<f64, NU>, SVector<f64, NF>)> {
@@ -60,7 +66,13 @@ fn flight<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, c
 /// Settings for a force that is there from the start: a wide prior and a
 /// fast force model (the defaults assume free flight at first), tight
 /// measurement noise (the samples are exact).
-fn settings<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+pub(crate) fn settings<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
     accelerometer: bool,
 ) -> KalmanSettings<NV> {
     let mut s = KalmanSettings::defaults::<G, NQ, NU, NF>();
@@ -76,7 +88,7 @@ fn settings<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize,
     s
 }
 
-fn force_for<const NF: usize>() -> SVector<f64, NF> {
+pub(crate) fn force_for<const NF: usize>() -> SVector<f64, NF> {
     SVector::from_fn(|k, _| [0.3, -0.2, 0.15][k])
 }
 

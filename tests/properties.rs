@@ -2,6 +2,7 @@
 
 mod coriolis;
 mod energy;
+mod fixed_lag;
 mod force_recovery;
 mod jacobian;
 mod kalman;

@@ -97,7 +97,10 @@ pub use kalman::{
     SERVO_ACCELERATION_NOISE,
 };
 #[cfg(feature = "std")]
-pub use kalman::{KalmanSmoother, SampleError, SmootherSample};
+pub use kalman::{
+    FixedLag, FixedLagSmoother, KalmanSmoother, SampleError, Smoothed, SmootherSample, DEFAULT_LAG, MAX_SAMPLE_RATE,
+    SMOOTHER_FORCE_RATE_RATIO,
+};
 pub use method::{EstimatorSettings, KalmanOptions, Method, DEFAULT_BANDWIDTH};
 pub use model::{
     Constraint, GeneratedModel, InputKind, InputSpec, Model, ParameterSpec, Parameters, Resolution, Workspace,

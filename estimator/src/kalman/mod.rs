@@ -44,8 +44,9 @@
 //! state (`state.rs`, with x (+) dx and x (-) y), the process model
 //! (`process.rs`: linearisation, transition, covariance), the updates
 //! (`update.rs`, `accelerometer.rs`), small linear algebra (`linalg.rs`)
-//! and, with `std`, the offline smoother (`smoother.rs`), which watches
-//! every prediction through a recorder instead of a `cfg` inside the step.
+//! and, with `std`, the offline smoother (`smoother.rs`) and the fixed-lag
+//! smoother (`fixed_lag.rs`), which watch every prediction through a
+//! recorder instead of a `cfg` inside the step.
 //!
 //! Allocation-free on fixed-size types. The error-state dimension NX is a
 //! const parameter because stable Rust cannot compute 2 NV + 2 NF + 1 in
@@ -60,6 +61,8 @@ use crate::timing::{Clock, Tick};
 use crate::{validate, Error, GeneratedModel, Model};
 
 mod accelerometer;
+#[cfg(feature = "std")]
+mod fixed_lag;
 mod linalg;
 mod process;
 mod settings;
@@ -69,9 +72,11 @@ mod state;
 mod update;
 
 pub use accelerometer::{sample_sigma, specific_force, ICM42688P_DENSITY};
+#[cfg(feature = "std")]
+pub use fixed_lag::{FixedLag, FixedLagSmoother, Smoothed, DEFAULT_LAG, MAX_SAMPLE_RATE};
 pub use settings::{KalmanSettings, SERVO_ACCELERATION_NOISE};
 #[cfg(feature = "std")]
-pub use smoother::{KalmanSmoother, SampleError, SmootherSample};
+pub use smoother::{KalmanSmoother, SampleError, SmootherSample, SMOOTHER_FORCE_RATE_RATIO};
 use state::{Layout, Nominal, State};
 
 /// A sample's mean normalised innovation squared above which it counts
@@ -127,6 +132,9 @@ pub(crate) struct Prediction<'a, const NQ: usize, const NV: usize, const NF: usi
     pub(crate) prior: &'a SMatrix<f64, NX, NX>,
     /// The predicted covariance (P-).
     pub(crate) covariance: &'a SMatrix<f64, NX, NX>,
+    /// Whether the force took the jump rate over this interval: a detected
+    /// impact (or release), which the smoother does not smooth across.
+    pub(crate) jump: bool,
 }
 
 /// Which measurements a sample brings: the tangent components of q and the
@@ -441,7 +449,7 @@ impl<
         } else {
             0
         };
-        recorder.predicted(t, &Prediction { x, phi: &phi, prior: &prev.p, covariance: &predicted })?;
+        recorder.predicted(t, &Prediction { x, phi: &phi, prior: &prev.p, covariance: &predicted, jump })?;
         let prev_streak = prev.streak;
 
         // Update, one channel at a time, with the correction dx accumulated

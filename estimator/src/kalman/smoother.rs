@@ -13,11 +13,20 @@
 //! [`Error::TooLarge`] when it cannot be had (never an abort). Where the
 //! filter diverges, or the clock jumps, it restarts, and the backward pass
 //! does not smooth across that break.
+//!
+//! **Impacts.** Where the filter detects a force jump (the innovations of
+//! the arm's channels far outside their covariance after a calm stretch,
+//! `KalmanSettings::jump_nis`), the backward pass breaks too: the force
+//! before an impact is the filter's, never pulled towards the force after
+//! it. Between breaks the force is walked at [`SMOOTHER_FORCE_RATE_RATIO`]
+//! of the filter's rate. The same backward step serves the fixed-lag
+//! smoother (`fixed_lag.rs`).
 
 use std::vec::Vec;
 
 use nalgebra::{SMatrix, SVector};
 
+use super::fixed_lag::{FixedLag, FixedLagSmoother};
 use super::linalg::solve_transposed;
 use super::state::Nominal;
 use super::{KalmanEstimator, KalmanFilter, KalmanSettings, Prediction, Recorder};
@@ -57,17 +66,55 @@ impl std::fmt::Display for SampleError {
 
 impl std::error::Error for SampleError {}
 
+/// The smoother walks the force at this fraction of the filter's
+/// `force_rate`. The filter's rate buys a short lag at contact onset; the
+/// smoother has no lag there (it breaks at a detected jump and sees the
+/// samples after it), so a slower walk averages more noise where the force
+/// is steady. Chosen on the planar and 3-D wall studies at realistic noise
+/// (`docs/estimators.md`): a quarter halves the steady error again but
+/// settles 6x slower after the impact.
+pub const SMOOTHER_FORCE_RATE_RATIO: f64 = 0.5;
+
+/// The filter settings a smoother's forward pass runs with: `settings`
+/// with the force walked at [`SMOOTHER_FORCE_RATE_RATIO`] of its rate.
+pub(crate) fn smoother_settings<const NV: usize>(settings: KalmanSettings<NV>) -> KalmanSettings<NV> {
+    KalmanSettings { force_rate: settings.force_rate * SMOOTHER_FORCE_RATE_RATIO, ..settings }
+}
+
 /// What the backward pass needs of one forward step.
-struct Step<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
+pub(super) struct Step<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
     /// The prediction to this sample, before its update.
     predicted: Nominal<NQ, NV, NF>,
     /// The smoother gain C = P+_prev Phi^T (P-)^-1 of the previous sample.
     gain: SMatrix<f64, NX, NX>,
+    /// The filter detected a force jump over the interval to this sample.
+    jump: bool,
+}
+
+impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Step<NQ, NV, NF, NX> {
+    /// The backward step into the sample before this one: its filtered
+    /// state `filtered` corrected by the smoothed state `next` at this
+    /// sample, x^s = x+ (+) C (x^s_next (-) x-). At a detected jump it is
+    /// a break: the filtered state as it is. The force after an impact
+    /// says nothing of the force before it, and the process model, which
+    /// holds the force over an interval, would put the interval's impulse
+    /// at its start: into the free flight before the contact.
+    pub(super) fn back<G: GeneratedModel<NQ, NV, NU, NF>, const NU: usize>(
+        &self,
+        filtered: &Nominal<NQ, NV, NF>,
+        next: &Nominal<NQ, NV, NF>,
+    ) -> Nominal<NQ, NV, NF> {
+        if self.jump {
+            return *filtered;
+        }
+        let d: SVector<f64, NX> = next.minus::<G, NU, NX>(&self.predicted);
+        filtered.plus::<G, NU, NX>(&(self.gain * d))
+    }
 }
 
 /// Records the gain of every prediction the filter makes.
-struct GainRecorder<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
-    step: Option<Step<NQ, NV, NF, NX>>,
+pub(super) struct GainRecorder<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
+    pub(super) step: Option<Step<NQ, NV, NF, NX>>,
 }
 
 impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Recorder<NQ, NV, NF, NX>
@@ -90,7 +137,7 @@ impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Recorde
             Some(c) => solve_transposed(&c.l(), &mut gain),
             None => return Err(Error::FilterDiverged { at: t }),
         }
-        self.step = Some(Step { predicted: prediction.x, gain });
+        self.step = Some(Step { predicted: prediction.x, gain, jump: prediction.jump });
         Ok(())
     }
 }
@@ -110,6 +157,10 @@ pub trait KalmanSmoother<
     /// the estimate (the covariance-sized gain dominates: 9.8 kB for
     /// spatial4, 1.8 kB for planar4).
     const BYTES_PER_SAMPLE: usize;
+
+    /// The fixed-lag smoother of the same filter (`FixedLagSmoother` at
+    /// the model's error-state dimension).
+    type FixedLag: FixedLag<G, NQ, NV, NU, NF>;
 
     /// The offline Rauch-Tung-Striebel smoother over a whole log: the
     /// filter forward, then the smoothed state backward; one estimate per
@@ -137,6 +188,8 @@ impl<
         + core::mem::size_of::<Option<Nominal<NQ, NV, NF>>>()
         + core::mem::size_of::<Option<Estimate<NF>>>();
 
+    type FixedLag = FixedLagSmoother<G, NQ, NV, NU, NF, NX>;
+
     fn smooth(
         model: Model<G, NQ, NV, NU, NF>,
         settings: KalmanSettings<NV>,
@@ -159,7 +212,7 @@ fn smooth<
     settings: KalmanSettings<NV>,
     samples: &[SmootherSample<NQ, NV, NU, NF>],
 ) -> Result<Vec<Option<Estimate<NF>>>, SampleError> {
-    let mut filter = KalmanEstimator::<G, NQ, NV, NU, NF, NX>::new(model, settings)
+    let mut filter = KalmanEstimator::<G, NQ, NV, NU, NF, NX>::new(model, smoother_settings(settings))
         .map_err(|error| SampleError { sample: 0, error })?;
     let n = samples.len();
     // Reserved up front, or refused with the size it needed: never an abort.
@@ -231,8 +284,7 @@ fn smooth<
         else {
             continue;
         };
-        let d: SVector<f64, NX> = next.minus::<G, NU, NX>(&step.predicted);
-        smoothed[k] = Some(xf.plus::<G, NU, NX>(&(step.gain * d)));
+        smoothed[k] = Some(step.back::<G, NU>(&xf, &next));
     }
     // The filter's conditioning and resolution, the smoothed force.
     let mut out = Vec::new();
