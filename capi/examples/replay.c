@@ -4,15 +4,17 @@
  *
  *   replay METHOD [BANDWIDTH_HZ] < log.csv > forces.csv
  *
- * METHOD is static, dynamic, dynamic-filtered, momentum, arm-only, kalman or
- * weighted; BANDWIDTH_HZ (default 10) sets the filter of the two that have
- * one. The log is the `am estimate` format for model planar4: a header of
+ * METHOD is static, dynamic, dynamic-filtered, momentum, arm-only, weighted,
+ * kalman or fixed-lag; BANDWIDTH_HZ (default 10) sets the filter of the two
+ * that have one. The log is the `am estimate` format for model planar4: a header of
  * column names, then one row per sample; the columns t, the coordinates,
  * the speeds and the inputs are found by name (any order, other columns
  * ignored), each row's inputs acting from its t until the next row. The
  * output is `t,fx,fy,sigma_min`, one row per input row, NaN where the
  * method has no estimate yet, numbers to 17 significant digits so that
- * they read back exactly.
+ * they read back exactly. The fixed-lag smoother hands each row on the
+ * lag later (am_planar4_estimator_output_time says which), the last ones
+ * at the end (am_planar4_estimator_flush).
  *
  * Exit status: 0 on success; 1 for a sample the estimator rejects (its
  * line and the status message on stderr); 2 for a usage or log error.
@@ -27,7 +29,8 @@
 #define MAX_LINE 65536
 #define MAX_COLUMNS 1024
 
-static const char *method_names[] = {"static", "dynamic", "dynamic-filtered", "momentum", "arm-only", "weighted", "kalman"};
+static const char *method_names[] = {"static",   "dynamic",  "dynamic-filtered", "momentum",
+                                     "arm-only", "weighted", "kalman",           "fixed-lag"};
 
 /* Splits `line` at commas in place; returns the number of fields. */
 static int split(char *line, char **fields, int max) {
@@ -145,12 +148,29 @@ int main(int argc, char **argv) {
         status = am_planar4_estimator_update(estimator, t, q, v, u, force, &sigma_min, &has_estimate);
         if (status == AM_IRREGULAR_INTERVAL) {
             fprintf(stderr, "line %ld: warning: %s\n", line_number, am_status_message(status));
+            print_row(t, force, sigma_min, 0);
+            continue;
         } else if (status != AM_OK) {
             fprintf(stderr, "line %ld: %s\n", line_number, am_status_message(status));
             result = 1;
             break;
         }
-        print_row(t, force, sigma_min, status == AM_OK && has_estimate);
+        /* The sample the outputs belong to: NaN while none has come out. */
+        double out_t = t;
+        am_planar4_estimator_output_time(estimator, &out_t);
+        if (out_t == out_t) {
+            print_row(out_t, force, sigma_min, has_estimate);
+        }
+    }
+    /* The end of the log: what the fixed-lag smoother still holds. */
+    for (int held = 1; result == 0 && held;) {
+        double t, force[AM_PLANAR4_NF], sigma_min = 0.0;
+        int has_estimate = 0;
+        if (am_planar4_estimator_flush(estimator, &t, force, &sigma_min, &has_estimate, &held) != AM_OK) {
+            result = 1;
+        } else if (held) {
+            print_row(t, force, sigma_min, has_estimate);
+        }
     }
     am_planar4_estimator_free(estimator);
     return result;

@@ -1,7 +1,9 @@
 // replay.cpp: the C example in C++17, with the estimator behind an RAII
 // wrapper: the handle is released however the scope is left, errors become
 // exceptions that carry the library's message, and "no estimate yet" is an
-// empty std::optional.
+// empty std::optional. Each update hands on the sample its outputs belong
+// to: the sample itself, or for the fixed-lag smoother the one the lag
+// back (none until the first has come out; the rest at the end, by flush).
 //
 //   replay_cpp METHOD [BANDWIDTH_HZ] < log.csv > forces.csv
 //
@@ -37,6 +39,12 @@ struct Estimate {
     double sigma_min;
 };
 
+// A sample handed on: its time, and its estimate if it has one.
+struct Output {
+    double t;
+    std::optional<Estimate> estimate;
+};
+
 // One planar4 estimator, owned: released by the destructor, movable, not copyable.
 class Planar4Estimator {
   public:
@@ -48,9 +56,9 @@ class Planar4Estimator {
         handle_.reset(raw);
     }
 
-    std::optional<Estimate> update(double t, const std::array<double, AM_PLANAR4_NQ> &q,
-                                   const std::array<double, AM_PLANAR4_NV> &v,
-                                   const std::array<double, AM_PLANAR4_NU> &u) {
+    std::optional<Output> update(double t, const std::array<double, AM_PLANAR4_NQ> &q,
+                                 const std::array<double, AM_PLANAR4_NV> &v,
+                                 const std::array<double, AM_PLANAR4_NU> &u) {
         Estimate e{};
         int has = 0;
         if (am_status s = am_planar4_estimator_update(handle_.get(), t, q.data(), v.data(), u.data(), e.force.data(),
@@ -58,7 +66,29 @@ class Planar4Estimator {
             s != AM_OK) {
             throw Error(s);
         }
-        return has ? std::optional<Estimate>(e) : std::nullopt;
+        double out_t = 0.0;
+        if (am_status s = am_planar4_estimator_output_time(handle_.get(), &out_t); s != AM_OK) {
+            throw Error(s);
+        }
+        if (out_t != out_t) {  // NaN: nothing has come out yet
+            return std::nullopt;
+        }
+        return Output{out_t, has ? std::optional<Estimate>(e) : std::nullopt};
+    }
+
+    // At the end of a log: the next sample still held, if any.
+    std::optional<Output> flush() {
+        Estimate e{};
+        double t = 0.0;
+        int has = 0, held = 0;
+        if (am_status s = am_planar4_estimator_flush(handle_.get(), &t, e.force.data(), &e.sigma_min, &has, &held);
+            s != AM_OK) {
+            throw Error(s);
+        }
+        if (!held) {
+            return std::nullopt;
+        }
+        return Output{t, has ? std::optional<Estimate>(e) : std::nullopt};
     }
 
     void reset() {
@@ -113,10 +143,19 @@ double number(const std::vector<std::string> &fields, int column) {
     return value;
 }
 
+void print(const am::Output &o) {
+    if (o.estimate) {
+        std::printf("%.17g,%.17g,%.17g,%.17g\n", o.t, o.estimate->force[0], o.estimate->force[1], o.estimate->sigma_min);
+    } else {
+        std::printf("%.17g,NaN,NaN,NaN\n", o.t);
+    }
+}
+
 }  // namespace
 
 int main(int argc, char **argv) {
-    const std::array<std::string, 7> methods = {"static", "dynamic", "dynamic-filtered", "momentum", "arm-only", "weighted", "kalman"};
+    const std::array<std::string, 8> methods = {"static",   "dynamic", "dynamic-filtered", "momentum",
+                                                "arm-only", "weighted", "kalman",          "fixed-lag"};
     if (argc < 2 || argc > 3) {
         std::cerr << "usage: " << argv[0] << " METHOD [BANDWIDTH_HZ] < log.csv > forces.csv\n";
         return 2;
@@ -156,10 +195,8 @@ int main(int argc, char **argv) {
             for (size_t i = 0; i < v.size(); i++) v[i] = number(fields, v_col[i]);
             for (size_t i = 0; i < u.size(); i++) u[i] = number(fields, u_col[i]);
             try {
-                if (auto e = estimator.update(t, q, v, u)) {
-                    std::printf("%.17g,%.17g,%.17g,%.17g\n", t, e->force[0], e->force[1], e->sigma_min);
-                } else {
-                    std::printf("%.17g,NaN,NaN,NaN\n", t);
+                if (auto o = estimator.update(t, q, v, u)) {
+                    print(*o);
                 }
             } catch (const am::Error &e) {
                 if (e.status() != AM_IRREGULAR_INTERVAL) {
@@ -169,6 +206,9 @@ int main(int argc, char **argv) {
                 std::cerr << "line " << line_number << ": warning: " << e.what() << "\n";
                 std::printf("%.17g,NaN,NaN,NaN\n", t);
             }
+        }
+        while (auto o = estimator.flush()) {
+            print(*o);
         }
     } catch (const std::exception &e) {
         std::cerr << e.what() << "\n";

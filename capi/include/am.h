@@ -79,7 +79,8 @@ typedef enum am_method {
     AM_METHOD_MOMENTUM = 3, /* the generalised-momentum observer (bandwidth_hz): no acceleration needed */
     AM_METHOD_ARM_ONLY = 4, /* eq. 2 on the arm's joint rows only: independent of the thrust model */
     AM_METHOD_WEIGHTED = 5, /* eq. 2, weighted least squares, each row in newtons */
-    AM_METHOD_KALMAN = 6 /* the model-based Kalman filter, default settings (q and v measured) */
+    AM_METHOD_KALMAN = 6, /* the model-based Kalman filter, default settings (q and v measured) */
+    AM_METHOD_FIXED_LAG = 7 /* the Kalman filter's fixed-lag smoother (lag 0.05 s, am_<model>_estimator_set_lag): each estimate is of the sample the lag back (am_<model>_estimator_output_time); _new only */
 } am_method;
 
 /* ---------------------------------------------------------------------------
@@ -150,9 +151,32 @@ am_status am_hexa3_estimator_set_parameters(am_hexa3_estimator *e, const double 
  * sigma_min may be NULL) and *has_estimate = 1. While the method has no estimate yet
  * (the dynamic methods' first sample, after a gap in the times) *has_estimate = 0 and
  * force and *sigma_min are left untouched. q, v, u, force, has_estimate must not be NULL.
- * Allocates nothing. On error the estimator is unchanged. */
+ * Allocates nothing. On error the estimator is unchanged.
+ * AM_METHOD_FIXED_LAG: the outputs are of the sample the lag back (am_hexa3_estimator_output_time;
+ * *has_estimate = 0 until the first has come out); at the end of a log, am_hexa3_estimator_flush
+ * hands on the rest. AM_FILTER_DIVERGED from it says that the filter restarted by itself at
+ * this sample (it is taken, without an estimate; nothing to reset), the outputs written as on AM_OK. */
 am_status am_hexa3_estimator_update(am_hexa3_estimator *e, double t, const double *q, const double *v,
                                     const double *u, double *force, double *sigma_min, int *has_estimate);
+
+/* AM_METHOD_FIXED_LAG: sets the lag [s] (finite, >= 0; 0.05 when made) and starts afresh
+ * (the samples held are forgotten: flush them first). It allocates the new window, for a
+ * lag's worth of samples at up to 10 kHz. AM_INVALID_ARGUMENT for another method, a bad lag
+ * or NULL; then nothing changes. */
+am_status am_hexa3_estimator_set_lag(am_hexa3_estimator *e, double lag_s);
+
+/* Writes to *t the time of the sample that the last update's (or flush's) outputs belong
+ * to: the update's own t for every method but AM_METHOD_FIXED_LAG, whose estimate is of the
+ * sample the lag back; NaN while no sample has come out. AM_INVALID_ARGUMENT for NULL. */
+am_status am_hexa3_estimator_output_time(am_hexa3_estimator *e, double *t);
+
+/* AM_METHOD_FIXED_LAG at the end of a log: hands on the next sample still held, smoothed
+ * with every sample fed, oldest first: *held = 1, *t its time and force, *sigma_min and
+ * *has_estimate as am_hexa3_estimator_update writes them. *held = 0 when none is left (always,
+ * for the other methods); updates may follow, as a continuing stream. t, force,
+ * has_estimate and held must not be NULL; sigma_min may be. */
+am_status am_hexa3_estimator_flush(am_hexa3_estimator *e, double *t, double *force, double *sigma_min,
+                                   int *has_estimate, int *held);
 
 /* For targets without a heap: the bytes of an estimator's storage (at most
  * AM_HEXA3_ESTIMATOR_SIZE, which static storage can be declared with). */
@@ -164,7 +188,8 @@ size_t am_hexa3_estimator_align(void);
 /* Builds an estimator in caller storage (at least am_hexa3_estimator_size() bytes, aligned
  * to am_hexa3_estimator_align()) and points *out at it; arguments as for _new. The storage
  * must outlive every use of *out; there is no free (the estimator holds no heap memory).
- * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage. */
+ * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage, and for
+ * AM_METHOD_FIXED_LAG, whose window is sized by its lag (use _new). */
 am_status am_hexa3_estimator_init(void *storage, size_t size, am_method method, const double *parameters,
                                   double bandwidth_hz, am_hexa3_estimator **out);
 
@@ -236,9 +261,32 @@ am_status am_planar2_estimator_set_parameters(am_planar2_estimator *e, const dou
  * sigma_min may be NULL) and *has_estimate = 1. While the method has no estimate yet
  * (the dynamic methods' first sample, after a gap in the times) *has_estimate = 0 and
  * force and *sigma_min are left untouched. q, v, u, force, has_estimate must not be NULL.
- * Allocates nothing. On error the estimator is unchanged. */
+ * Allocates nothing. On error the estimator is unchanged.
+ * AM_METHOD_FIXED_LAG: the outputs are of the sample the lag back (am_planar2_estimator_output_time;
+ * *has_estimate = 0 until the first has come out); at the end of a log, am_planar2_estimator_flush
+ * hands on the rest. AM_FILTER_DIVERGED from it says that the filter restarted by itself at
+ * this sample (it is taken, without an estimate; nothing to reset), the outputs written as on AM_OK. */
 am_status am_planar2_estimator_update(am_planar2_estimator *e, double t, const double *q, const double *v,
                                       const double *u, double *force, double *sigma_min, int *has_estimate);
+
+/* AM_METHOD_FIXED_LAG: sets the lag [s] (finite, >= 0; 0.05 when made) and starts afresh
+ * (the samples held are forgotten: flush them first). It allocates the new window, for a
+ * lag's worth of samples at up to 10 kHz. AM_INVALID_ARGUMENT for another method, a bad lag
+ * or NULL; then nothing changes. */
+am_status am_planar2_estimator_set_lag(am_planar2_estimator *e, double lag_s);
+
+/* Writes to *t the time of the sample that the last update's (or flush's) outputs belong
+ * to: the update's own t for every method but AM_METHOD_FIXED_LAG, whose estimate is of the
+ * sample the lag back; NaN while no sample has come out. AM_INVALID_ARGUMENT for NULL. */
+am_status am_planar2_estimator_output_time(am_planar2_estimator *e, double *t);
+
+/* AM_METHOD_FIXED_LAG at the end of a log: hands on the next sample still held, smoothed
+ * with every sample fed, oldest first: *held = 1, *t its time and force, *sigma_min and
+ * *has_estimate as am_planar2_estimator_update writes them. *held = 0 when none is left (always,
+ * for the other methods); updates may follow, as a continuing stream. t, force,
+ * has_estimate and held must not be NULL; sigma_min may be. */
+am_status am_planar2_estimator_flush(am_planar2_estimator *e, double *t, double *force, double *sigma_min,
+                                     int *has_estimate, int *held);
 
 /* For targets without a heap: the bytes of an estimator's storage (at most
  * AM_PLANAR2_ESTIMATOR_SIZE, which static storage can be declared with). */
@@ -250,7 +298,8 @@ size_t am_planar2_estimator_align(void);
 /* Builds an estimator in caller storage (at least am_planar2_estimator_size() bytes, aligned
  * to am_planar2_estimator_align()) and points *out at it; arguments as for _new. The storage
  * must outlive every use of *out; there is no free (the estimator holds no heap memory).
- * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage. */
+ * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage, and for
+ * AM_METHOD_FIXED_LAG, whose window is sized by its lag (use _new). */
 am_status am_planar2_estimator_init(void *storage, size_t size, am_method method, const double *parameters,
                                     double bandwidth_hz, am_planar2_estimator **out);
 
@@ -322,9 +371,32 @@ am_status am_planar4_estimator_set_parameters(am_planar4_estimator *e, const dou
  * sigma_min may be NULL) and *has_estimate = 1. While the method has no estimate yet
  * (the dynamic methods' first sample, after a gap in the times) *has_estimate = 0 and
  * force and *sigma_min are left untouched. q, v, u, force, has_estimate must not be NULL.
- * Allocates nothing. On error the estimator is unchanged. */
+ * Allocates nothing. On error the estimator is unchanged.
+ * AM_METHOD_FIXED_LAG: the outputs are of the sample the lag back (am_planar4_estimator_output_time;
+ * *has_estimate = 0 until the first has come out); at the end of a log, am_planar4_estimator_flush
+ * hands on the rest. AM_FILTER_DIVERGED from it says that the filter restarted by itself at
+ * this sample (it is taken, without an estimate; nothing to reset), the outputs written as on AM_OK. */
 am_status am_planar4_estimator_update(am_planar4_estimator *e, double t, const double *q, const double *v,
                                       const double *u, double *force, double *sigma_min, int *has_estimate);
+
+/* AM_METHOD_FIXED_LAG: sets the lag [s] (finite, >= 0; 0.05 when made) and starts afresh
+ * (the samples held are forgotten: flush them first). It allocates the new window, for a
+ * lag's worth of samples at up to 10 kHz. AM_INVALID_ARGUMENT for another method, a bad lag
+ * or NULL; then nothing changes. */
+am_status am_planar4_estimator_set_lag(am_planar4_estimator *e, double lag_s);
+
+/* Writes to *t the time of the sample that the last update's (or flush's) outputs belong
+ * to: the update's own t for every method but AM_METHOD_FIXED_LAG, whose estimate is of the
+ * sample the lag back; NaN while no sample has come out. AM_INVALID_ARGUMENT for NULL. */
+am_status am_planar4_estimator_output_time(am_planar4_estimator *e, double *t);
+
+/* AM_METHOD_FIXED_LAG at the end of a log: hands on the next sample still held, smoothed
+ * with every sample fed, oldest first: *held = 1, *t its time and force, *sigma_min and
+ * *has_estimate as am_planar4_estimator_update writes them. *held = 0 when none is left (always,
+ * for the other methods); updates may follow, as a continuing stream. t, force,
+ * has_estimate and held must not be NULL; sigma_min may be. */
+am_status am_planar4_estimator_flush(am_planar4_estimator *e, double *t, double *force, double *sigma_min,
+                                     int *has_estimate, int *held);
 
 /* For targets without a heap: the bytes of an estimator's storage (at most
  * AM_PLANAR4_ESTIMATOR_SIZE, which static storage can be declared with). */
@@ -336,7 +408,8 @@ size_t am_planar4_estimator_align(void);
 /* Builds an estimator in caller storage (at least am_planar4_estimator_size() bytes, aligned
  * to am_planar4_estimator_align()) and points *out at it; arguments as for _new. The storage
  * must outlive every use of *out; there is no free (the estimator holds no heap memory).
- * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage. */
+ * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage, and for
+ * AM_METHOD_FIXED_LAG, whose window is sized by its lag (use _new). */
 am_status am_planar4_estimator_init(void *storage, size_t size, am_method method, const double *parameters,
                                     double bandwidth_hz, am_planar4_estimator **out);
 
@@ -408,9 +481,32 @@ am_status am_servo3_estimator_set_parameters(am_servo3_estimator *e, const doubl
  * sigma_min may be NULL) and *has_estimate = 1. While the method has no estimate yet
  * (the dynamic methods' first sample, after a gap in the times) *has_estimate = 0 and
  * force and *sigma_min are left untouched. q, v, u, force, has_estimate must not be NULL.
- * Allocates nothing. On error the estimator is unchanged. */
+ * Allocates nothing. On error the estimator is unchanged.
+ * AM_METHOD_FIXED_LAG: the outputs are of the sample the lag back (am_servo3_estimator_output_time;
+ * *has_estimate = 0 until the first has come out); at the end of a log, am_servo3_estimator_flush
+ * hands on the rest. AM_FILTER_DIVERGED from it says that the filter restarted by itself at
+ * this sample (it is taken, without an estimate; nothing to reset), the outputs written as on AM_OK. */
 am_status am_servo3_estimator_update(am_servo3_estimator *e, double t, const double *q, const double *v,
                                      const double *u, double *force, double *sigma_min, int *has_estimate);
+
+/* AM_METHOD_FIXED_LAG: sets the lag [s] (finite, >= 0; 0.05 when made) and starts afresh
+ * (the samples held are forgotten: flush them first). It allocates the new window, for a
+ * lag's worth of samples at up to 10 kHz. AM_INVALID_ARGUMENT for another method, a bad lag
+ * or NULL; then nothing changes. */
+am_status am_servo3_estimator_set_lag(am_servo3_estimator *e, double lag_s);
+
+/* Writes to *t the time of the sample that the last update's (or flush's) outputs belong
+ * to: the update's own t for every method but AM_METHOD_FIXED_LAG, whose estimate is of the
+ * sample the lag back; NaN while no sample has come out. AM_INVALID_ARGUMENT for NULL. */
+am_status am_servo3_estimator_output_time(am_servo3_estimator *e, double *t);
+
+/* AM_METHOD_FIXED_LAG at the end of a log: hands on the next sample still held, smoothed
+ * with every sample fed, oldest first: *held = 1, *t its time and force, *sigma_min and
+ * *has_estimate as am_servo3_estimator_update writes them. *held = 0 when none is left (always,
+ * for the other methods); updates may follow, as a continuing stream. t, force,
+ * has_estimate and held must not be NULL; sigma_min may be. */
+am_status am_servo3_estimator_flush(am_servo3_estimator *e, double *t, double *force, double *sigma_min,
+                                    int *has_estimate, int *held);
 
 /* For targets without a heap: the bytes of an estimator's storage (at most
  * AM_SERVO3_ESTIMATOR_SIZE, which static storage can be declared with). */
@@ -422,7 +518,8 @@ size_t am_servo3_estimator_align(void);
 /* Builds an estimator in caller storage (at least am_servo3_estimator_size() bytes, aligned
  * to am_servo3_estimator_align()) and points *out at it; arguments as for _new. The storage
  * must outlive every use of *out; there is no free (the estimator holds no heap memory).
- * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage. */
+ * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage, and for
+ * AM_METHOD_FIXED_LAG, whose window is sized by its lag (use _new). */
 am_status am_servo3_estimator_init(void *storage, size_t size, am_method method, const double *parameters,
                                    double bandwidth_hz, am_servo3_estimator **out);
 
@@ -494,9 +591,32 @@ am_status am_spatial4_estimator_set_parameters(am_spatial4_estimator *e, const d
  * sigma_min may be NULL) and *has_estimate = 1. While the method has no estimate yet
  * (the dynamic methods' first sample, after a gap in the times) *has_estimate = 0 and
  * force and *sigma_min are left untouched. q, v, u, force, has_estimate must not be NULL.
- * Allocates nothing. On error the estimator is unchanged. */
+ * Allocates nothing. On error the estimator is unchanged.
+ * AM_METHOD_FIXED_LAG: the outputs are of the sample the lag back (am_spatial4_estimator_output_time;
+ * *has_estimate = 0 until the first has come out); at the end of a log, am_spatial4_estimator_flush
+ * hands on the rest. AM_FILTER_DIVERGED from it says that the filter restarted by itself at
+ * this sample (it is taken, without an estimate; nothing to reset), the outputs written as on AM_OK. */
 am_status am_spatial4_estimator_update(am_spatial4_estimator *e, double t, const double *q, const double *v,
                                        const double *u, double *force, double *sigma_min, int *has_estimate);
+
+/* AM_METHOD_FIXED_LAG: sets the lag [s] (finite, >= 0; 0.05 when made) and starts afresh
+ * (the samples held are forgotten: flush them first). It allocates the new window, for a
+ * lag's worth of samples at up to 10 kHz. AM_INVALID_ARGUMENT for another method, a bad lag
+ * or NULL; then nothing changes. */
+am_status am_spatial4_estimator_set_lag(am_spatial4_estimator *e, double lag_s);
+
+/* Writes to *t the time of the sample that the last update's (or flush's) outputs belong
+ * to: the update's own t for every method but AM_METHOD_FIXED_LAG, whose estimate is of the
+ * sample the lag back; NaN while no sample has come out. AM_INVALID_ARGUMENT for NULL. */
+am_status am_spatial4_estimator_output_time(am_spatial4_estimator *e, double *t);
+
+/* AM_METHOD_FIXED_LAG at the end of a log: hands on the next sample still held, smoothed
+ * with every sample fed, oldest first: *held = 1, *t its time and force, *sigma_min and
+ * *has_estimate as am_spatial4_estimator_update writes them. *held = 0 when none is left (always,
+ * for the other methods); updates may follow, as a continuing stream. t, force,
+ * has_estimate and held must not be NULL; sigma_min may be. */
+am_status am_spatial4_estimator_flush(am_spatial4_estimator *e, double *t, double *force, double *sigma_min,
+                                      int *has_estimate, int *held);
 
 /* For targets without a heap: the bytes of an estimator's storage (at most
  * AM_SPATIAL4_ESTIMATOR_SIZE, which static storage can be declared with). */
@@ -508,7 +628,8 @@ size_t am_spatial4_estimator_align(void);
 /* Builds an estimator in caller storage (at least am_spatial4_estimator_size() bytes, aligned
  * to am_spatial4_estimator_align()) and points *out at it; arguments as for _new. The storage
  * must outlive every use of *out; there is no free (the estimator holds no heap memory).
- * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage. */
+ * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage, and for
+ * AM_METHOD_FIXED_LAG, whose window is sized by its lag (use _new). */
 am_status am_spatial4_estimator_init(void *storage, size_t size, am_method method, const double *parameters,
                                      double bandwidth_hz, am_spatial4_estimator **out);
 
@@ -580,9 +701,32 @@ am_status am_tool_estimator_set_parameters(am_tool_estimator *e, const double *p
  * sigma_min may be NULL) and *has_estimate = 1. While the method has no estimate yet
  * (the dynamic methods' first sample, after a gap in the times) *has_estimate = 0 and
  * force and *sigma_min are left untouched. q, v, u, force, has_estimate must not be NULL.
- * Allocates nothing. On error the estimator is unchanged. */
+ * Allocates nothing. On error the estimator is unchanged.
+ * AM_METHOD_FIXED_LAG: the outputs are of the sample the lag back (am_tool_estimator_output_time;
+ * *has_estimate = 0 until the first has come out); at the end of a log, am_tool_estimator_flush
+ * hands on the rest. AM_FILTER_DIVERGED from it says that the filter restarted by itself at
+ * this sample (it is taken, without an estimate; nothing to reset), the outputs written as on AM_OK. */
 am_status am_tool_estimator_update(am_tool_estimator *e, double t, const double *q, const double *v,
                                    const double *u, double *force, double *sigma_min, int *has_estimate);
+
+/* AM_METHOD_FIXED_LAG: sets the lag [s] (finite, >= 0; 0.05 when made) and starts afresh
+ * (the samples held are forgotten: flush them first). It allocates the new window, for a
+ * lag's worth of samples at up to 10 kHz. AM_INVALID_ARGUMENT for another method, a bad lag
+ * or NULL; then nothing changes. */
+am_status am_tool_estimator_set_lag(am_tool_estimator *e, double lag_s);
+
+/* Writes to *t the time of the sample that the last update's (or flush's) outputs belong
+ * to: the update's own t for every method but AM_METHOD_FIXED_LAG, whose estimate is of the
+ * sample the lag back; NaN while no sample has come out. AM_INVALID_ARGUMENT for NULL. */
+am_status am_tool_estimator_output_time(am_tool_estimator *e, double *t);
+
+/* AM_METHOD_FIXED_LAG at the end of a log: hands on the next sample still held, smoothed
+ * with every sample fed, oldest first: *held = 1, *t its time and force, *sigma_min and
+ * *has_estimate as am_tool_estimator_update writes them. *held = 0 when none is left (always,
+ * for the other methods); updates may follow, as a continuing stream. t, force,
+ * has_estimate and held must not be NULL; sigma_min may be. */
+am_status am_tool_estimator_flush(am_tool_estimator *e, double *t, double *force, double *sigma_min,
+                                  int *has_estimate, int *held);
 
 /* For targets without a heap: the bytes of an estimator's storage (at most
  * AM_TOOL_ESTIMATOR_SIZE, which static storage can be declared with). */
@@ -594,7 +738,8 @@ size_t am_tool_estimator_align(void);
 /* Builds an estimator in caller storage (at least am_tool_estimator_size() bytes, aligned
  * to am_tool_estimator_align()) and points *out at it; arguments as for _new. The storage
  * must outlive every use of *out; there is no free (the estimator holds no heap memory).
- * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage. */
+ * AM_INVALID_ARGUMENT for NULL, too small or misaligned storage, and for
+ * AM_METHOD_FIXED_LAG, whose window is sized by its lag (use _new). */
 am_status am_tool_estimator_init(void *storage, size_t size, am_method method, const double *parameters,
                                  double bandwidth_hz, am_tool_estimator **out);
 

@@ -62,9 +62,24 @@ macro_rules! am_model_functions {
             fn estimator_set_parameters(e: *mut Estimator, parameters: *const f64) -> Status;
         }
         $callback! { $($arg)*
-            doc: "Feeds one sample: time t [s] (strictly increasing), q (AM_{M}_NQ), v (AM_{M}_NV),\nand u (AM_{M}_NU), the input applied from t until the next sample (zero-order hold).\nOn an estimate: force (AM_{M}_NF) [N], *sigma_min (smallest singular value of J_EE^T;\nsigma_min may be NULL) and *has_estimate = 1. While the method has no estimate yet\n(the dynamic methods' first sample, after a gap in the times) *has_estimate = 0 and\nforce and *sigma_min are left untouched. q, v, u, force, has_estimate must not be NULL.\nAllocates nothing. On error the estimator is unchanged.",
+            doc: "Feeds one sample: time t [s] (strictly increasing), q (AM_{M}_NQ), v (AM_{M}_NV),\nand u (AM_{M}_NU), the input applied from t until the next sample (zero-order hold).\nOn an estimate: force (AM_{M}_NF) [N], *sigma_min (smallest singular value of J_EE^T;\nsigma_min may be NULL) and *has_estimate = 1. While the method has no estimate yet\n(the dynamic methods' first sample, after a gap in the times) *has_estimate = 0 and\nforce and *sigma_min are left untouched. q, v, u, force, has_estimate must not be NULL.\nAllocates nothing. On error the estimator is unchanged.\nAM_METHOD_FIXED_LAG: the outputs are of the sample the lag back (am_{m}_estimator_output_time;\n*has_estimate = 0 until the first has come out); at the end of a log, am_{m}_estimator_flush\nhands on the rest. AM_FILTER_DIVERGED from it says that the filter restarted by itself at\nthis sample (it is taken, without an estimate; nothing to reset), the outputs written as on AM_OK.",
             c: ("am_status", "{e} *e, double t, const double *q, const double *v, const double *u, double *force, double *sigma_min, int *has_estimate"),
             fn estimator_update(e: *mut Estimator, t: f64, q: *const f64, v: *const f64, u: *const f64, force: *mut f64, sigma_min: *mut f64, has_estimate: *mut c_int) -> Status;
+        }
+        $callback! { $($arg)*
+            doc: "AM_METHOD_FIXED_LAG: sets the lag [s] (finite, >= 0; 0.05 when made) and starts afresh\n(the samples held are forgotten: flush them first). It allocates the new window, for a\nlag's worth of samples at up to 10 kHz. AM_INVALID_ARGUMENT for another method, a bad lag\nor NULL; then nothing changes.",
+            c: ("am_status", "{e} *e, double lag_s"),
+            fn estimator_set_lag(e: *mut Estimator, lag_s: f64) -> Status;
+        }
+        $callback! { $($arg)*
+            doc: "Writes to *t the time of the sample that the last update's (or flush's) outputs belong\nto: the update's own t for every method but AM_METHOD_FIXED_LAG, whose estimate is of the\nsample the lag back; NaN while no sample has come out. AM_INVALID_ARGUMENT for NULL.",
+            c: ("am_status", "{e} *e, double *t"),
+            fn estimator_output_time(e: *mut Estimator, t: *mut f64) -> Status;
+        }
+        $callback! { $($arg)*
+            doc: "AM_METHOD_FIXED_LAG at the end of a log: hands on the next sample still held, smoothed\nwith every sample fed, oldest first: *held = 1, *t its time and force, *sigma_min and\n*has_estimate as am_{m}_estimator_update writes them. *held = 0 when none is left (always,\nfor the other methods); updates may follow, as a continuing stream. t, force,\nhas_estimate and held must not be NULL; sigma_min may be.",
+            c: ("am_status", "{e} *e, double *t, double *force, double *sigma_min, int *has_estimate, int *held"),
+            fn estimator_flush(e: *mut Estimator, t: *mut f64, force: *mut f64, sigma_min: *mut f64, has_estimate: *mut c_int, held: *mut c_int) -> Status;
         }
         $callback! { $($arg)*
             doc: "For targets without a heap: the bytes of an estimator's storage (at most\nAM_{M}_ESTIMATOR_SIZE, which static storage can be declared with).",
@@ -77,7 +92,7 @@ macro_rules! am_model_functions {
             fn estimator_align() -> usize;
         }
         $callback! { $($arg)*
-            doc: "Builds an estimator in caller storage (at least am_{m}_estimator_size() bytes, aligned\nto am_{m}_estimator_align()) and points *out at it; arguments as for _new. The storage\nmust outlive every use of *out; there is no free (the estimator holds no heap memory).\nAM_INVALID_ARGUMENT for NULL, too small or misaligned storage.",
+            doc: "Builds an estimator in caller storage (at least am_{m}_estimator_size() bytes, aligned\nto am_{m}_estimator_align()) and points *out at it; arguments as for _new. The storage\nmust outlive every use of *out; there is no free (the estimator holds no heap memory).\nAM_INVALID_ARGUMENT for NULL, too small or misaligned storage, and for\nAM_METHOD_FIXED_LAG, whose window is sized by its lag (use _new).",
             c: ("am_status", "void *storage, size_t size, am_method method, const double *parameters, double bandwidth_hz, {e} **out"),
             fn estimator_init(storage: *mut c_void, size: usize, method: MethodCode, parameters: *const f64, bandwidth_hz: f64, out: *mut *mut Estimator) -> Status;
         }

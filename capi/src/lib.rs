@@ -26,7 +26,11 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use estimator::nalgebra::SVector;
 pub use estimator::Status;
-use estimator::{AnyEstimator, ForceEstimator, GeneratedModel, Method, Model, Parameters};
+use estimator::{
+    AnyEstimator, Estimate, FixedLag, ForceEstimator, GeneratedModel, KalmanSettings, KalmanSmoother, Method, Model,
+    Parameters, Smoothed,
+};
+use std::collections::VecDeque;
 
 #[macro_use]
 mod functions;
@@ -70,7 +74,45 @@ pub struct Handle<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: 
     magic: u64,
     /// Made by `_new` (freed by `_free`) rather than `_init` in caller storage.
     on_heap: bool,
-    estimator: AnyEstimator<G, NQ, NV, NU, NF>,
+    estimator: Kind<G, NQ, NV, NU, NF>,
+    /// The time of the sample the last outputs belong to (NaN before any).
+    output_time: f64,
+}
+
+/// What a handle estimates with (the sample-by-sample methods by value: caller
+/// storage holds them without a heap).
+#[allow(clippy::large_enum_variant)]
+enum Kind<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
+    /// A sample-by-sample method, by value (no heap).
+    Causal(AnyEstimator<G, NQ, NV, NU, NF>),
+    /// The fixed-lag smoother, on the heap: its window is sized by its lag.
+    FixedLag(Box<Lagged<G, NQ, NV, NU, NF>>),
+}
+
+/// The fixed-lag smoother and the samples it has handed on that the caller
+/// has not taken yet (one per update; more only after a rate change, and
+/// at the end, through `_flush`).
+struct Lagged<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
+    smoother: <G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag,
+    ready: VecDeque<Smoothed<NF>>,
+}
+
+impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
+    Lagged<G, NQ, NV, NU, NF>
+{
+    /// The smoother with the filter's defaults and lag `lag` [s]; its
+    /// queue reserved so that no update allocates.
+    fn new(model: Model<G, NQ, NV, NU, NF>, lag: f64) -> Result<Box<Self>, Status> {
+        let settings = KalmanSettings::defaults::<G, NQ, NU, NF>();
+        let smoother =
+            <<G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag as FixedLag<G, NQ, NV, NU, NF>>::with_lag(
+                model, settings, lag,
+            )
+            .map_err(|e| e.status())?;
+        let mut ready = VecDeque::new();
+        ready.try_reserve_exact(smoother.capacity() + 2).map_err(|_| Status::InvalidArgument)?;
+        Ok(Box::new(Self { smoother, ready }))
+    }
 }
 
 /// FNV-1a of a model's name: what makes one model's magic differ from another's.
@@ -170,8 +212,13 @@ mod imp {
         let method = method_of(method).ok_or(Status::InvalidArgument)?;
         // SAFETY: forwarded from the caller.
         let model = unsafe { model_from::<G, NQ, NV, NU, NF>(parameters)? };
-        let estimator = AnyEstimator::new(method, model, bandwidth_hz).map_err(|e| e.status())?;
-        Ok(Handle { magic: Handle::<G, NQ, NV, NU, NF>::MAGIC, estimator, on_heap })
+        let estimator = match method {
+            // Caller storage cannot hold a window sized by the lag.
+            Method::FixedLag if !on_heap => return Err(Status::InvalidArgument),
+            Method::FixedLag => Kind::FixedLag(Lagged::new(model, estimator::DEFAULT_LAG)?),
+            _ => Kind::Causal(AnyEstimator::new(method, model, bandwidth_hz).map_err(|e| e.status())?),
+        };
+        Ok(Handle { magic: Handle::<G, NQ, NV, NU, NF>::MAGIC, estimator, on_heap, output_time: f64::NAN })
     }
 
     /// Whether `e` points at a live handle of model `G`.
@@ -208,7 +255,7 @@ mod imp {
         const NF: usize,
     >(
         e: *mut Handle<G, NQ, NV, NU, NF>,
-        f: impl FnOnce(&mut AnyEstimator<G, NQ, NV, NU, NF>) -> Status,
+        f: impl FnOnce(&mut Handle<G, NQ, NV, NU, NF>) -> Status,
     ) -> Status {
         guard(|| {
             // SAFETY: forwarded from the caller.
@@ -217,10 +264,35 @@ mod imp {
             }
             // SAFETY: a live handle, used by one thread (caller contract).
             match unsafe { e.as_mut() } {
-                Some(handle) => f(&mut handle.estimator),
+                Some(handle) => f(handle),
                 None => Status::InvalidArgument,
             }
         })
+    }
+
+    /// Writes an estimate to the caller's outputs (sigma_min may be NULL).
+    ///
+    /// # Safety
+    /// `force` NF writable doubles, `sigma_min` NULL or writable, `has_estimate` writable.
+    unsafe fn write_estimate<const NF: usize>(
+        estimate: Option<&Estimate<NF>>,
+        force: *mut f64,
+        sigma_min: *mut f64,
+        has_estimate: *mut c_int,
+    ) {
+        // SAFETY: the caller's contract.
+        unsafe {
+            match estimate {
+                Some(estimate) => {
+                    core::slice::from_raw_parts_mut(force, NF).copy_from_slice(estimate.force.as_slice());
+                    if !sigma_min.is_null() {
+                        *sigma_min = estimate.sigma_min();
+                    }
+                    *has_estimate = 1;
+                }
+                None => *has_estimate = 0,
+            }
+        }
     }
 
     fn name_at(names: &[&'static CStr], i: usize) -> *const c_char {
@@ -380,8 +452,15 @@ mod imp {
     ) -> Status {
         // SAFETY: forwarded from the caller.
         unsafe {
-            with(e, |est| {
-                est.reset();
+            with(e, |h| {
+                match &mut h.estimator {
+                    Kind::Causal(est) => est.reset(),
+                    Kind::FixedLag(l) => {
+                        l.smoother.reset();
+                        l.ready.clear();
+                    }
+                }
+                h.output_time = f64::NAN;
                 Status::Ok
             })
         }
@@ -404,9 +483,12 @@ mod imp {
         }
         // SAFETY: forwarded from the caller; parameters is non-NULL.
         unsafe {
-            with(e, |est| match model_from::<G, NQ, NV, NU, NF>(parameters) {
+            with(e, |h| match model_from::<G, NQ, NV, NU, NF>(parameters) {
                 Ok(model) => {
-                    est.set_model(model);
+                    match &mut h.estimator {
+                        Kind::Causal(est) => est.set_model(model),
+                        Kind::FixedLag(l) => l.smoother.set_model(model),
+                    }
                     Status::Ok
                 }
                 Err(status) => status,
@@ -450,20 +532,37 @@ mod imp {
         // SAFETY: forwarded from the caller; the output pointers are
         // non-NULL (sigma_min may be NULL and is then skipped).
         unsafe {
-            with(e, |est| match est.update(t, &q, &v, &u) {
-                Ok(Some(estimate)) => {
-                    core::slice::from_raw_parts_mut(force, NF).copy_from_slice(estimate.force.as_slice());
-                    if !sigma_min.is_null() {
-                        *sigma_min = estimate.sigma_min();
+            with(e, |h| match &mut h.estimator {
+                Kind::Causal(est) => match est.update(t, &q, &v, &u) {
+                    Ok(estimate) => {
+                        write_estimate(estimate, force, sigma_min, has_estimate);
+                        h.output_time = t;
+                        Status::Ok
                     }
-                    *has_estimate = 1;
-                    Status::Ok
+                    Err(error) => error.status(),
+                },
+                Kind::FixedLag(l) => {
+                    let ready = &mut l.ready;
+                    // A divergence takes the sample (without an estimate) and
+                    // restarts the filter: the outputs are written all the same,
+                    // one sample out per sample in.
+                    let status = match l.smoother.update(t, &q, &v, &u, None, &mut |s| ready.push_back(s)) {
+                        Ok(()) => Status::Ok,
+                        Err(error @ estimator::Error::FilterDiverged { .. }) => error.status(),
+                        Err(error) => return error.status(),
+                    };
+                    match l.ready.pop_front() {
+                        Some(s) => {
+                            write_estimate(s.estimate.as_ref(), force, sigma_min, has_estimate);
+                            h.output_time = s.t;
+                        }
+                        None => {
+                            *has_estimate = 0;
+                            h.output_time = f64::NAN;
+                        }
+                    }
+                    status
                 }
-                Ok(None) => {
-                    *has_estimate = 0;
-                    Status::Ok
-                }
-                Err(error) => error.status(),
             })
         }
     }
@@ -533,6 +632,105 @@ mod imp {
                 Err(status) => status,
             }
         })
+    }
+
+    /// # Safety
+    /// `e` is NULL or a handle-sized region.
+    pub unsafe fn estimator_set_lag<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        e: *mut Handle<G, NQ, NV, NU, NF>,
+        lag_s: f64,
+    ) -> Status {
+        // SAFETY: forwarded from the caller.
+        unsafe {
+            with(e, |h| match &mut h.estimator {
+                Kind::FixedLag(l) => match Lagged::new(*l.smoother.model(), lag_s) {
+                    Ok(new) => {
+                        *l = new;
+                        h.output_time = f64::NAN;
+                        Status::Ok
+                    }
+                    Err(status) => status,
+                },
+                Kind::Causal(_) => Status::InvalidArgument,
+            })
+        }
+    }
+
+    /// # Safety
+    /// `e` is NULL or a handle-sized region; `t` NULL or writable.
+    pub unsafe fn estimator_output_time<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        e: *mut Handle<G, NQ, NV, NU, NF>,
+        t: *mut f64,
+    ) -> Status {
+        if t.is_null() {
+            return Status::InvalidArgument;
+        }
+        // SAFETY: forwarded from the caller; t is non-NULL and writable.
+        unsafe {
+            with(e, |h| {
+                *t = h.output_time;
+                Status::Ok
+            })
+        }
+    }
+
+    /// # Safety
+    /// `e` is NULL or a handle-sized region; force NULL or NF writable
+    /// doubles; t, sigma_min, has_estimate and held NULL or writable.
+    pub unsafe fn estimator_flush<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        e: *mut Handle<G, NQ, NV, NU, NF>,
+        t: *mut f64,
+        force: *mut f64,
+        sigma_min: *mut f64,
+        has_estimate: *mut c_int,
+        held: *mut c_int,
+    ) -> Status {
+        if t.is_null() || force.is_null() || has_estimate.is_null() || held.is_null() {
+            return Status::InvalidArgument;
+        }
+        // SAFETY: forwarded from the caller; the outputs are non-NULL and writable.
+        unsafe {
+            with(e, |h| {
+                let next = match &mut h.estimator {
+                    Kind::FixedLag(l) => {
+                        if l.ready.is_empty() {
+                            let ready = &mut l.ready;
+                            l.smoother.finish(&mut |s| ready.push_back(s));
+                        }
+                        l.ready.pop_front()
+                    }
+                    Kind::Causal(_) => None,
+                };
+                match next {
+                    Some(s) => {
+                        write_estimate(s.estimate.as_ref(), force, sigma_min, has_estimate);
+                        *t = s.t;
+                        h.output_time = s.t;
+                        *held = 1;
+                    }
+                    None => *held = 0,
+                }
+                Status::Ok
+            })
+        }
     }
 
     /// # Safety
@@ -619,7 +817,8 @@ mod tests {
         assert_eq!(method_of(MethodCode(0)), Some(Method::Static));
         assert_eq!(method_of(MethodCode(5)), Some(Method::Weighted));
         assert_eq!(method_of(MethodCode(6)), Some(Method::Kalman));
-        assert_eq!(method_of(MethodCode(7)), None);
+        assert_eq!(method_of(MethodCode(7)), Some(Method::FixedLag));
+        assert_eq!(method_of(MethodCode(8)), None);
         assert_eq!(method_of(MethodCode(-1)), None);
     }
 

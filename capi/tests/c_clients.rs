@@ -52,7 +52,7 @@ fn c_and_cpp_replays_reproduce_am_estimate_bit_for_bit() {
     let log_path = dir.join("wall.csv");
     std::fs::write(&log_path, &log).unwrap();
 
-    for method in Method::ALL.into_iter().filter(|m| m.is_causal()) {
+    for method in Method::ALL.into_iter().filter(|&m| m != Method::Smoother) {
         let expected =
             flightlog::replay::replay(Model::with_defaults(), method, &EstimatorSettings::default(), log.as_slice())
                 .unwrap()

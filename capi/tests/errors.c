@@ -74,7 +74,7 @@ static void construction(void) {
     double p[AM_PLANAR4_NP];
     am_planar4_default_parameters(p, AM_PLANAR4_NP);
     EXPECT(am_planar4_estimator_new(AM_METHOD_STATIC, NULL, 10.0, NULL), AM_INVALID_ARGUMENT);
-    EXPECT(am_planar4_estimator_new((am_method)7, NULL, 10.0, &e), AM_INVALID_ARGUMENT);
+    EXPECT(am_planar4_estimator_new((am_method)(AM_METHOD_FIXED_LAG + 1), NULL, 10.0, &e), AM_INVALID_ARGUMENT);
     EXPECT(am_planar4_estimator_new((am_method)-1, NULL, 10.0, &e), AM_INVALID_ARGUMENT);
     EXPECT(am_planar4_estimator_new(AM_METHOD_MOMENTUM, NULL, -1.0, &e), AM_INVALID_ARGUMENT);
     EXPECT(am_planar4_estimator_new(AM_METHOD_DYNAMIC_FILTERED, NULL, NAN, &e), AM_INVALID_ARGUMENT);
@@ -269,13 +269,57 @@ static void handles_are_checked(void) {
     am_planar4_estimator_free(freed); /* a double free is refused too */
 }
 
+/* The fixed-lag smoother: heap only, its lag checked, each output the
+ * lag late and named by its time, the rest handed on by flush. */
+static void fixed_lag(void) {
+    static _Alignas(AM_PLANAR4_ESTIMATOR_ALIGN) unsigned char storage[AM_PLANAR4_ESTIMATOR_SIZE];
+    am_planar4_estimator *e = NULL, *other = NULL;
+    EXPECT(am_planar4_estimator_init(storage, sizeof storage, AM_METHOD_FIXED_LAG, NULL, 10.0, &e), AM_INVALID_ARGUMENT);
+    CHECK(e == NULL);
+    EXPECT(am_planar4_estimator_new(AM_METHOD_FIXED_LAG, NULL, 10.0, &e), AM_OK);
+    EXPECT(am_planar4_estimator_new(AM_METHOD_MOMENTUM, NULL, 10.0, &other), AM_OK);
+    EXPECT(am_planar4_estimator_set_lag(other, 0.01), AM_INVALID_ARGUMENT);
+    EXPECT(am_planar4_estimator_set_lag(NULL, 0.01), AM_INVALID_ARGUMENT);
+    EXPECT(am_planar4_estimator_set_lag(e, -0.01), AM_INVALID_ARGUMENT);
+    EXPECT(am_planar4_estimator_set_lag(e, NAN), AM_INVALID_ARGUMENT);
+    EXPECT(am_planar4_estimator_set_lag(e, 0.0095), AM_OK);
+    double t = 1.0, f[2] = {7, 7}, sigma = 7, q[AM_PLANAR4_NQ], v[AM_PLANAR4_NV], u[AM_PLANAR4_NU];
+    int has = 7, held = 7;
+    EXPECT(am_planar4_estimator_output_time(e, NULL), AM_INVALID_ARGUMENT);
+    EXPECT(am_planar4_estimator_output_time(e, &t), AM_OK);
+    CHECK(t != t); /* NaN: nothing has come out */
+    for (int k = 0; k < 30; k++) {
+        sample(k, q, v, u);
+        EXPECT(am_planar4_estimator_update(e, k * 1e-3, q, v, u, f, &sigma, &has), AM_OK);
+        EXPECT(am_planar4_estimator_output_time(e, &t), AM_OK);
+        if (k < 10) {
+            CHECK(t != t && has == 0);
+        } else {
+            CHECK(t == (k - 10) * 1e-3 && has == (k > 10)); /* sample 0 has no estimate */
+        }
+    }
+    EXPECT(am_planar4_estimator_flush(e, NULL, f, &sigma, &has, &held), AM_INVALID_ARGUMENT);
+    EXPECT(am_planar4_estimator_flush(e, &t, f, &sigma, &has, NULL), AM_INVALID_ARGUMENT);
+    for (int k = 20; k < 30; k++) {
+        EXPECT(am_planar4_estimator_flush(e, &t, f, &sigma, &has, &held), AM_OK);
+        CHECK(held == 1 && has == 1 && t == k * 1e-3);
+    }
+    EXPECT(am_planar4_estimator_flush(e, &t, f, &sigma, &has, &held), AM_OK);
+    CHECK(held == 0);
+    EXPECT(am_planar4_estimator_flush(other, &t, f, &sigma, &has, &held), AM_OK);
+    CHECK(held == 0);
+    am_planar4_estimator_free(e);
+    am_planar4_estimator_free(other);
+}
+
 int main(void) {
     names_and_defaults();
     construction();
     handles_are_checked();
-    for (int m = AM_METHOD_STATIC; m <= AM_METHOD_KALMAN; m++) {
+    for (int m = AM_METHOD_STATIC; m <= AM_METHOD_FIXED_LAG; m++) {
         bad_samples_change_nothing((am_method)m);
     }
+    fixed_lag();
     spatial_quaternion();
     if (failures) {
         fprintf(stderr, "%d check(s) failed\n", failures);

@@ -60,6 +60,10 @@ pub struct KalmanArgs {
     /// Kalman: the force's random-walk intensity [N/sqrt(s)]; larger follows contact faster and reads more noise.
     #[arg(long, default_value_t = 0.05)]
     pub force_rate: f64,
+    /// Fixed-lag smoother: how long after a sample its estimate is made [s]; longer comes
+    /// closer to the offline smoother and holds more samples.
+    #[arg(long, default_value_t = estimator::DEFAULT_LAG)]
+    pub lag: f64,
 }
 
 impl KalmanArgs {
@@ -72,12 +76,14 @@ impl KalmanArgs {
             flightlog::settings::positive("--sigma-acc", sigma)?;
         }
         flightlog::settings::positive("--force-rate", self.force_rate)?;
+        flightlog::settings::nonnegative("--lag", self.lag)?;
         Ok(estimator::KalmanOptions {
             sigma_q: vector("--sigma-q", &self.sigma_q)?,
             sigma_v: vector("--sigma-v", &self.sigma_v)?,
             sigma_acc: self.sigma_acc,
             estimate_thrust_scale: self.estimate_thrust_scale,
             force_rate: Some(self.force_rate),
+            lag: Some(self.lag),
         })
     }
 }

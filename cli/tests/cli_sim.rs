@@ -141,7 +141,7 @@ fn study_writes_its_table_figures_and_records() {
     let (code, stdout, stderr) = am(&["study", "--seeds", "1", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("| momentum |") && stdout.contains("| kalman |"), "{stdout}");
-    assert!(stdout.contains("simulations x 32 estimators"), "{stdout}");
+    assert!(stdout.contains("simulations x 33 estimators"), "{stdout}");
     let mut expected = vec!["study.csv", "study.md"];
     for stem in ["study_bandwidth", "study_model_error", "study_noise"] {
         expected.push(Box::leak(format!("{stem}.png").into_boxed_str()));
@@ -157,6 +157,7 @@ fn study_writes_its_table_figures_and_records() {
         "accelerometer",
         "method",
         "bandwidth",
+        "lag",
         "rmse_total",
         "steady_bias_fx",
         "time_to_90",
@@ -164,9 +165,10 @@ fn study_writes_its_table_figures_and_records() {
     ] {
         assert!(header.split(',').any(|h| h == col), "missing column {col} in {header}");
     }
-    // 14 simulations (5 noise levels, 2 lags, the accelerometer, 6 model
-    // errors) x 32 estimators, one record each
-    assert_eq!(csv.lines().count(), 1 + 14 * 32);
+    // 14 simulations (5 noise levels, 2 rotor lags, the accelerometer, 6
+    // model errors) x 33 estimators, one record each, and the fixed-lag
+    // smoother at 6 more lags at realistic noise
+    assert_eq!(csv.lines().count(), 1 + 14 * 33 + 6);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

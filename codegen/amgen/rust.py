@@ -204,6 +204,8 @@ def model_module(m: dict, banner: list[str]) -> str:
     s.append("/// The Kalman filter's error-state dimension, 2 NV + 2 NF + 1 (q, v, f, thrust scale, accelerometer bias).\n")
     s.append("pub const NX: usize = 2 * NV + 2 * NF + 1;\n")
     s.append(f"/// The model-based Kalman filter for `{name}`.\npub type KalmanEstimator = crate::KalmanEstimator<{ty}, NQ, NV, NU, NF, NX>;\n")
+    s.append(f"/// The Kalman filter's fixed-lag smoother for `{name}` (std only).\n#[cfg(feature = \"std\")]\n"
+             f"pub type FixedLagSmoother = crate::FixedLagSmoother<{ty}, NQ, NV, NU, NF, NX>;\n")
     return "".join(s)
 
 

@@ -4,7 +4,8 @@
 //! `cargo bench -p estimator --bench estimate` runs criterion on every
 //! variant, then an interleaved harness that alternates blocks of direct-C
 //! and Rust-API calls (and of the dynamic estimator's and the momentum
-//! observer's updates) and reports per-round medians and their ratio, which
+//! observer's updates, of the Kalman filter's and the fixed-lag
+//! smoother's) and reports per-round medians and their ratio, which
 //! survives the load bursts of a shared machine better than two separate
 //! criterion means. Inputs are seeded random states, cycled so that no call
 //! sees the same state twice in a row.
@@ -367,6 +368,63 @@ fn bench_kalman<
     rows.push(Row { name, c_ns: ta, rust_ns: tb, ratio: ta / tb });
 }
 
+/// One fixed-lag smoother update (its default 50 ms lag at 1 kHz: a
+/// window of 50 samples, full) against one Kalman-filter update on the same
+/// hovering samples, interleaved.
+fn bench_fixed_lag<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    crit: &mut Criterion,
+    rows: &mut Vec<Row>,
+) {
+    use estimator::{FixedLag, ForceEstimator, KalmanFilter, KalmanSmoother};
+    let model = Model::<G, NQ, NV, NU, NF>::with_defaults();
+    let data = hover(&model);
+    let settings = estimator::KalmanSettings::defaults::<G, NQ, NU, NF>();
+    let mut smoother =
+        <G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag::with_lag(model, settings, estimator::DEFAULT_LAG)
+            .unwrap();
+    let mut kalman = G::Kalman::with_settings(model, settings).unwrap();
+    let (mut i, mut j, mut t1, mut t2) = (0usize, 0usize, 0.0f64, 0.0f64);
+    let mut a = || {
+        i = (i + 1) % STATES;
+        t1 += 1e-3;
+        let r =
+            smoother.update(t1, black_box(&data.q[i]), black_box(&data.v[i]), black_box(&data.u[i]), None, &mut |e| {
+                black_box(e);
+            });
+        if r.is_err() {
+            smoother.reset();
+        }
+    };
+    // The window filled before anything is timed.
+    for _ in 0..100 {
+        a();
+    }
+    let mut b = || {
+        j = (j + 1) % STATES;
+        t2 += 1e-3;
+        match kalman.update(t2, black_box(&data.q[j]), black_box(&data.v[j]), black_box(&data.u[j])) {
+            Ok(e) => {
+                black_box(e.copied());
+            }
+            Err(_) => kalman.reset(),
+        }
+    };
+    let name = format!("{}_fixed_lag_vs_kalman", G::NAME);
+    let mut group = crit.benchmark_group(&name);
+    group.sample_size(10);
+    group.bench_function("fixed_lag", |bench| bench.iter(&mut a));
+    group.bench_function("kalman", |bench| bench.iter(&mut b));
+    group.finish();
+    let (ta, tb, _) = interleaved_with(&mut a, &mut b, 51, 200);
+    rows.push(Row { name, c_ns: ta, rust_ns: tb, ratio: ta / tb });
+}
+
 fn main() {
     let mut crit = Criterion::default().configure_from_args();
     let mut rows = Vec::new();
@@ -382,12 +440,19 @@ fn main() {
         };
     }
     estimator::for_each_model!(bench_kf);
+    macro_rules! bench_fl {
+        ($name:ident, $ty:ty, $nq:literal, $nv:literal, $nu:literal, $nf:literal) => {
+            bench_fixed_lag::<$ty, $nq, $nv, $nu, $nf>(&mut crit, &mut rows);
+        };
+    }
+    estimator::for_each_model!(bench_fl);
     crit.final_summary();
     println!("\ninterleaved, median of {ROUNDS} rounds x {CALLS_PER_ROUND} calls; a/b: direct C / Rust API,");
     println!("or for *_vs_momentum: DynamicEstimator::update / MomentumObserver::update;");
     println!(
         "for *_kalman_update_vs_momentum (51 rounds x 200 calls, hover): a Kalman update, b an observer update, a/b"
     );
+    println!("for *_fixed_lag_vs_kalman (the same): a fixed-lag update (50 ms at 1 kHz), b a Kalman update, a/b");
     println!("{:<36} {:>10} {:>10} {:>8}", "benchmark", "a ns", "b ns", "b/a");
     for r in rows {
         println!("{:<36} {:>10.1} {:>10.1} {:>8.3}", r.name, r.c_ns, r.rust_ns, r.ratio);

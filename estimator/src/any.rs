@@ -66,10 +66,11 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     /// An estimator of `method` for `model`; `bandwidth_hz` [Hz] is used by
     /// the methods that filter and ignored by the others. The weighted
     /// method uses [`default_weights`], the Kalman filter its defaults. The
-    /// smoother is refused ([`Error::OfflineMethod`]): it needs the whole log.
+    /// smoothers are refused ([`Error::OfflineMethod`]): each estimate
+    /// needs samples after it.
     pub fn new(method: Method, model: Model<G, NQ, NV, NU, NF>, bandwidth_hz: f64) -> Result<Self, Error> {
         Ok(match method {
-            Method::Smoother => return Err(Error::OfflineMethod { method: method.name() }),
+            Method::Smoother | Method::FixedLag => return Err(Error::OfflineMethod { method: method.name() }),
             Method::Static => AnyEstimator::Static(StaticEstimator::new(model)),
             Method::Dynamic => AnyEstimator::Dynamic(DynamicEstimator::new(model)),
             Method::DynamicFiltered => {

@@ -164,8 +164,8 @@ pub enum Error {
         /// How much [bytes].
         bytes: usize,
     },
-    /// A method that needs the whole log at once (the smoother) was asked
-    /// to estimate sample by sample.
+    /// A method whose estimate of a sample needs the samples after it (the
+    /// smoothers) was asked to estimate sample by sample.
     OfflineMethod {
         /// The method's name.
         method: &'static str,
@@ -292,7 +292,7 @@ impl fmt::Display for Error {
             }
             Error::OfflineMethod { method } => write!(
                 f,
-                "the {method} needs the whole log at once and cannot estimate sample by sample (use KalmanSmoother::smooth)"
+                "the {method} estimates a sample from the samples after it and cannot estimate sample by sample (use KalmanSmoother::smooth or FixedLagSmoother)"
             ),
             Error::MethodUnavailable { method, model, reason } => {
                 write!(f, "the {method} estimate is not available for model {model}: {reason}")

@@ -27,11 +27,15 @@ pub enum Method {
     /// The offline Rauch-Tung-Striebel smoother over the Kalman filter: the
     /// whole log at once, no lag (std only; `KalmanSmoother::smooth`).
     Smoother,
+    /// The fixed-lag smoother: each sample's estimate from the samples up
+    /// to a lag after it, sample by sample in bounded memory (std only;
+    /// `FixedLagSmoother`).
+    FixedLag,
 }
 
 impl Method {
     /// Every method, in log-column order.
-    pub const ALL: [Method; 8] = [
+    pub const ALL: [Method; 9] = [
         Method::Static,
         Method::Dynamic,
         Method::DynamicFiltered,
@@ -40,6 +44,7 @@ impl Method {
         Method::Weighted,
         Method::Kalman,
         Method::Smoother,
+        Method::FixedLag,
     ];
 
     /// The method's name (`static`, `dynamic-filtered`, ...).
@@ -53,6 +58,7 @@ impl Method {
             Method::Weighted => "weighted",
             Method::Kalman => "kalman",
             Method::Smoother => "smoother",
+            Method::FixedLag => "fixed-lag",
         }
     }
 
@@ -69,6 +75,9 @@ impl Method {
                 "Model-based Kalman filter of the whole state and the force (uses the accelerometer columns when present)"
             }
             Method::Smoother => "Offline Rauch-Tung-Striebel smoother over the Kalman filter: the whole log at once, no lag",
+            Method::FixedLag => {
+                "Fixed-lag smoother over the Kalman filter: each estimate from the samples up to --lag after it, in bounded memory"
+            }
         }
     }
 
@@ -83,9 +92,10 @@ impl Method {
         self.name().replace('-', "_")
     }
 
-    /// Whether the method estimates sample by sample (all but the smoother).
+    /// Whether a sample's estimate uses only the samples up to it (all but
+    /// the two smoothers), so that [`crate::AnyEstimator`] can hold it.
     pub const fn is_causal(self) -> bool {
-        !matches!(self, Method::Smoother)
+        !matches!(self, Method::Smoother | Method::FixedLag)
     }
 
     /// Whether the method filters with a bandwidth.
@@ -93,9 +103,9 @@ impl Method {
         matches!(self, Method::DynamicFiltered | Method::Momentum)
     }
 
-    /// Whether the method is the Kalman filter or its smoother.
+    /// Whether the method is the Kalman filter or one of its smoothers.
     pub const fn is_kalman(self) -> bool {
-        matches!(self, Method::Kalman | Method::Smoother)
+        matches!(self, Method::Kalman | Method::Smoother | Method::FixedLag)
     }
 }
 
@@ -149,6 +159,8 @@ pub struct KalmanOptions<const NV: usize> {
     pub estimate_thrust_scale: bool,
     /// The force's random-walk intensity [N/sqrt(s)].
     pub force_rate: Option<f64>,
+    /// The fixed-lag smoother's lag [s]; None: [`crate::DEFAULT_LAG`].
+    pub lag: Option<f64>,
 }
 
 impl<const NV: usize> KalmanOptions<NV> {
@@ -182,6 +194,6 @@ mod tests {
             assert_eq!(Method::from_name(m.name()), Some(m));
         }
         assert_eq!(Method::from_name("Kalman"), None);
-        assert_eq!(Method::ALL.iter().filter(|m| !m.is_causal()).count(), 1);
+        assert_eq!(Method::ALL.iter().filter(|m| !m.is_causal()).count(), 2);
     }
 }

@@ -30,10 +30,14 @@
 //! go to the Kalman filter and the smoother, with `--sigma-acc` or the
 //! default: the TDK ICM-42688-P's noise density over a 1 kHz log's band.
 
+use std::collections::VecDeque;
 use std::io::{self, Read, Write};
 
 use estimator::nalgebra::SVector;
-use estimator::{AnyEstimator, Error, ForceEstimator, GeneratedModel, KalmanSmoother, Model, SmootherSample};
+use estimator::{
+    AnyEstimator, Error, FixedLag, ForceEstimator, Fresh, GeneratedModel, KalmanSmoother, Model, Smoothed,
+    SmootherSample,
+};
 use estimator::{EstimatorSettings, Method};
 
 use crate::csv_log::{CsvLog, LogSample};
@@ -200,11 +204,13 @@ pub fn replay_samples<
         settings.kalman.sigma_acc = Some(default_sigma_acc());
     }
     let model = model.with_resolution(settings.resolution).map_err(|e| vec![format!("{}: {e}", method.name())])?;
+    if method == Method::FixedLag {
+        return replay_fixed_lag(model, &settings, noun, samples, rows, warn);
+    }
     // The smoother's settings are checked up front by building its filter.
     let sample_by_sample = if method.is_causal() { method } else { Method::Kalman };
     let mut estimator = AnyEstimator::with_settings(sample_by_sample, model, &settings)
         .map_err(|e| vec![format!("{}: {e}", method.name())])?;
-    let quaternion_columns = || G::COORDINATES[G::QUATERNION.unwrap_or(0)..][..4].join(", ");
     let mut problems = Vec::new();
     let mut count = 0usize;
     // The smoother's log, held whole (each row's line beside it), and the
@@ -283,28 +289,16 @@ pub fn replay_samples<
                     estimator.reset();
                     Some(Row::empty(s.t))
                 }
-                Err(e @ (Error::IrregularInterval { .. } | Error::Implausible { .. } | Error::TimeJump { .. })) => {
-                    warn(format!("{line}: {e}; the row has no estimate"));
-                    Some(Row::empty(s.t))
-                }
-                Err(Error::TimeNotIncreasing { previous, current }) => {
-                    problems.push(format!(
-                        "{line}: t = {current} s does not follow t = {previous} s (time must increase strictly)"
-                    ));
-                    None
-                }
-                Err(e @ Error::QuaternionNotUnit { .. }) => {
-                    problems.push(format!("{line}, columns {}: {e}", quaternion_columns()));
-                    None
-                }
-                Err(Error::NegativeTension { input, value, .. }) => {
-                    problems.push(format!("{line}, column {input}: {}", negative_tension(value)));
-                    None
-                }
-                Err(e) => {
-                    problems.push(format!("{line}: {e}"));
-                    None
-                }
+                Err(e) => match refusal::<G, NQ, NV, NU, NF>(e, line) {
+                    Refusal::Warn(w) => {
+                        warn(w);
+                        Some(Row::empty(s.t))
+                    }
+                    Refusal::Problem(p) => {
+                        problems.push(p);
+                        None
+                    }
+                },
             };
             if let (Some(row), true) = (row, problems.is_empty()) {
                 rows(&row).map_err(|e| vec![format!("writing the estimates: {e}")])?;
@@ -331,8 +325,171 @@ pub fn replay_samples<
     Ok(count)
 }
 
+/// The fixed-lag smoother over samples: streaming, each row handed on
+/// `lag` after its own (the last ones at the end), in the input's order.
+/// The rows waiting for their estimate are the smoother's window plus the
+/// refused rows among them: bounded memory.
+fn replay_fixed_lag<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: Model<G, NQ, NV, NU, NF>,
+    settings: &EstimatorSettings<NV>,
+    noun: &'static str,
+    samples: impl Iterator<Item = Result<LogSample<NQ, NV, NU, NF>, Vec<String>>>,
+    rows: &mut dyn FnMut(&Row<NF>) -> io::Result<()>,
+    warn: &mut dyn FnMut(String),
+) -> Result<usize, Vec<String>> {
+    let name = Method::FixedLag.name();
+    let lag = settings.kalman.lag.unwrap_or(estimator::DEFAULT_LAG);
+    let mut smoother =
+        <<G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag as FixedLag<G, NQ, NV, NU, NF>>::with_lag(
+            model,
+            settings.kalman.settings::<G, NQ, NU, NF>(),
+            lag,
+        )
+        .map_err(|e| vec![format!("{name}: {e}")])?;
+    // Rows read and not yet handed on: (time, whether the smoother took it).
+    let mut waiting: VecDeque<(f64, bool)> = VecDeque::new();
+    let mut problems = Vec::new();
+    let mut count = 0usize;
+    let mut failed: Option<io::Error> = None;
+    // What one update hands on (a sample at a time at a uniform rate).
+    let mut handed: Vec<Smoothed<NF>> = Vec::new();
+    // Hands on the next taken row with its estimate, and every refused row before it.
+    let mut hand_on = |waiting: &mut VecDeque<(f64, bool)>, smoothed: Option<Smoothed<NF>>, live: bool| {
+        while let Some(&(t, taken)) = waiting.front() {
+            if taken && smoothed.is_none() {
+                break;
+            }
+            waiting.pop_front();
+            let row = match (taken, smoothed) {
+                (true, Some(s)) => Row::of(s.t, s.estimate.as_ref()),
+                _ => Row::empty(t),
+            };
+            if live && failed.is_none() {
+                if let Err(e) = rows(&row) {
+                    failed = Some(e);
+                }
+            }
+            if taken {
+                break;
+            }
+        }
+    };
+    for next in samples {
+        let s = match next {
+            Ok(s) => s,
+            Err(mut bad) => {
+                problems.append(&mut bad);
+                if problems.len() >= MAX_REPORTED {
+                    break;
+                }
+                continue;
+            }
+        };
+        let line = Place { noun, number: s.line };
+        let restarts = smoother.restarts();
+        handed.clear();
+        let taken =
+            match smoother.update_fresh(s.t, &s.q, &s.v, &s.u, s.acc.as_ref(), &Fresh::all(s.acc.is_some()), &mut |e| {
+                handed.push(e)
+            }) {
+                Ok(()) => {
+                    if smoother.restarts() != restarts {
+                        warn(format!("{line}: a gap in the sample times; the filter restarts here"));
+                    }
+                    true
+                }
+                Err(e @ Error::FilterDiverged { .. }) => {
+                    warn(format!("{line}: {e}; the row has no estimate and the filter restarts at the next row"));
+                    true
+                }
+                Err(e) => match refusal::<G, NQ, NV, NU, NF>(e, line) {
+                    Refusal::Warn(w) => {
+                        warn(w);
+                        false
+                    }
+                    Refusal::Problem(p) => {
+                        problems.push(p);
+                        count += 1;
+                        if problems.len() >= MAX_REPORTED {
+                            break;
+                        }
+                        continue;
+                    }
+                },
+            };
+        waiting.push_back((s.t, taken));
+        for e in handed.drain(..) {
+            hand_on(&mut waiting, Some(e), problems.is_empty());
+        }
+        count += 1;
+    }
+    if problems.len() >= MAX_REPORTED {
+        problems.truncate(MAX_REPORTED);
+        problems.push(format!("stopped after {MAX_REPORTED} problems"));
+    }
+    if problems.is_empty() && count == 0 {
+        problems.push("the log has no data rows".into());
+    }
+    if !problems.is_empty() {
+        return Err(problems);
+    }
+    smoother.finish(&mut |e| handed.push(e));
+    for e in handed.drain(..) {
+        hand_on(&mut waiting, Some(e), true);
+    }
+    hand_on(&mut waiting, None, true);
+    if smoother.shortened() > 0 {
+        warn(format!(
+            "{} rows were estimated with less than the {lag} s lag: the rate exceeded the {} Hz the window is sized for",
+            smoother.shortened(),
+            estimator::MAX_SAMPLE_RATE
+        ));
+    }
+    match failed {
+        Some(e) => Err(vec![format!("writing the estimates: {e}")]),
+        None => Ok(count),
+    }
+}
+
 fn negative_tension(value: f64) -> String {
     format!("negative tendon tension {value} N (a tendon only pulls)")
+}
+
+/// What a sample an estimator refused means for the replay.
+enum Refusal {
+    /// The row gets no estimate; the run goes on (the message to warn).
+    Warn(String),
+    /// The log's problem: the run stops (the message).
+    Problem(String),
+}
+
+/// How a replay treats an estimator's refusal of the sample at `line`.
+fn refusal<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    e: Error,
+    line: Place,
+) -> Refusal {
+    match e {
+        Error::IrregularInterval { .. } | Error::Implausible { .. } | Error::TimeJump { .. } => {
+            Refusal::Warn(format!("{line}: {e}; the row has no estimate"))
+        }
+        Error::TimeNotIncreasing { previous, current } => Refusal::Problem(format!(
+            "{line}: t = {current} s does not follow t = {previous} s (time must increase strictly)"
+        )),
+        Error::QuaternionNotUnit { .. } => {
+            let names = &G::COORDINATES[G::QUATERNION.unwrap_or(0)..][..4];
+            Refusal::Problem(format!("{line}, columns {}: {e}", names.join(", ")))
+        }
+        Error::NegativeTension { input, value, .. } => {
+            Refusal::Problem(format!("{line}, column {input}: {}", negative_tension(value)))
+        }
+        e => Refusal::Problem(format!("{line}: {e}")),
+    }
 }
 
 /// What the smoother's screen says of a row.

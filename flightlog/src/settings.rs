@@ -13,6 +13,15 @@ pub fn positive(name: &str, value: f64) -> Result<f64, String> {
     }
 }
 
+/// A finite number, zero or more.
+pub fn nonnegative(name: &str, value: f64) -> Result<f64, String> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(format!("{name}: must be finite and zero or more, got {value}"))
+    }
+}
+
 /// One value for every speed, or one per speed (named `speeds`), each
 /// finite and positive.
 pub fn per_speed<const NV: usize>(name: &str, values: &[f64], speeds: &[&str]) -> Result<SVector<f64, NV>, String> {

@@ -341,7 +341,7 @@ where
     let settings = settings_of::<NV>(kwargs, &G::VELOCITIES)?;
     if !method.is_causal() {
         return Err(InputError::new_err(format!(
-            "the {} needs the whole log at once: use am.estimate(model, {:?}, ...)",
+            "the {} estimates a sample from the samples after it: use am.estimate(model, {:?}, ...)",
             method.name(),
             method.name()
         )));

@@ -7,7 +7,7 @@
 use std::time::{Duration, Instant};
 
 use estimator::nalgebra::SVector;
-use estimator::{Estimate, ForceEstimator, GeneratedModel, InputKind, Parameters};
+use estimator::{Estimate, ForceEstimator, GeneratedModel, InputKind, Method, Parameters};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -212,7 +212,7 @@ pub fn simulate_with<
     }
     let smooth_fits = base.saturating_add(samples_needed.saturating_mul(smoother)) <= MEMORY_LIMIT;
     let mut notes = Vec::new();
-    if !smooth_fits && specs.iter().any(|s| !s.method.is_causal()) {
+    if !smooth_fits && specs.iter().any(|s| s.method == Method::Smoother) {
         notes.push(format!(
             "the smoother would hold {:.1} GB more for {samples_needed} samples: skipped (its columns are NaN)",
             samples_needed as f64 * smoother as f64 / 1e9
@@ -327,13 +327,19 @@ pub fn simulate_with<
         progress(t_next);
     }
     for ((spec, column), &unavailable) in specs.iter().zip(&mut estimates).zip(&unavailable) {
-        if unavailable || (!spec.method.is_causal() && !smooth_fits) {
+        if unavailable || (spec.method == Method::Smoother && !smooth_fits) {
             *column = vec![None; samples.len()];
-        } else if !spec.method.is_causal() {
+        } else if spec.method == Method::Smoother {
             *column = smooth(model, spec, &samples).map_err(|e| SimError::Estimator {
                 method: spec.method.name(),
                 t: samples.get(e.sample).map_or(0.0, |s| s.t),
                 error: e.error,
+            })?;
+        } else if spec.method == Method::FixedLag {
+            *column = fixed_lag(model, spec, &samples).map_err(|(t, error)| SimError::Estimator {
+                method: spec.method.name(),
+                t,
+                error,
             })?;
         }
     }
@@ -378,6 +384,46 @@ pub fn memory_plan<
 /// The accelerometer noise the filter assumes at least [m/s^2]: an ideal
 /// (noise-free) simulated accelerometer still has the integration's error.
 const MIN_ACCELEROMETER_SIGMA: f64 = 1e-4;
+
+/// The fixed-lag smoother's estimates over a run's measured samples, fed
+/// one at a time as on board and aligned with them; an error names the
+/// time of the sample it refused.
+pub fn fixed_lag<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    model: estimator::Model<G, NQ, NV, NU, NF>,
+    spec: &EstimatorSpec<NV>,
+    samples: &[Sample<NQ, NV, NU, NF>],
+) -> Result<Vec<Option<Estimate<NF>>>, (f64, estimator::Error)> {
+    use estimator::{FixedLag, KalmanSmoother};
+    let model = model.with_resolution(spec.settings.resolution).map_err(|e| (0.0, e))?;
+    let lag = spec.settings.kalman.lag.unwrap_or(estimator::DEFAULT_LAG);
+    let settings = spec.settings.kalman.settings::<G, NQ, NU, NF>();
+    let mut smoother = <G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag::with_lag(model, settings, lag)
+        .map_err(|e| (0.0, e))?;
+    let mut out = Vec::with_capacity(samples.len());
+    for s in samples {
+        let fresh = estimator::Fresh::all(s.acc.is_some());
+        match smoother.update_fresh(
+            s.t,
+            &s.q_measured,
+            &s.v_measured,
+            &s.u_commanded,
+            s.acc.as_ref(),
+            &fresh,
+            &mut |e| out.push(e.estimate),
+        ) {
+            Ok(()) | Err(estimator::Error::FilterDiverged { .. }) => {}
+            Err(e) => return Err((s.t, e)),
+        }
+    }
+    smoother.finish(&mut |e| out.push(e.estimate));
+    Ok(out)
+}
 
 /// The smoother's estimates over a run's measured samples.
 pub fn smooth<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(

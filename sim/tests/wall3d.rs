@@ -121,12 +121,13 @@ fn friction_shows_in_the_tangential_components_of_the_estimates() {
         // Measured error / tangential RMS: dynamic 0.18 %, arm-only
         // 0.014 %, weighted 0.19 %, filtered 5.3 % and momentum 5.5 % (their
         // 10 Hz lag), Kalman 10.4 % (its 0.05 N/sqrt(s) force model is
-        // slower still), smoother 1.2 %; static 52 % (it ignores the
-        // sliding arm's dynamics).
+        // slower still), smoother 1.2 % (before its force walk was halved),
+        // fixed-lag 8.1 %; static 52 % (it ignores the sliding arm's
+        // dynamics).
         let bound = match name {
             "static" => continue,
             "dynamic-filtered" | "momentum" => 0.1,
-            "kalman" | "smoother" => 0.25,
+            "kalman" | "smoother" | "fixed-lag" => 0.25,
             _ => 0.01,
         };
         assert!(error < bound * rough_truth, "{name}: tangential error {error} vs force {rough_truth}");

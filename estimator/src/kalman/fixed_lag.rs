@@ -29,9 +29,10 @@ use super::state::Nominal;
 use super::{Fresh, KalmanEstimator, KalmanSettings};
 use crate::{Error, Estimate, GeneratedModel, Model};
 
-/// The fixed-lag smoother's default lag [s]: 50 ms, where its error has
-/// come within a few percent of the offline smoother's on the wall studies
-/// (`docs/estimators.md`).
+/// The fixed-lag smoother's default lag [s]: 50 ms. On the planar wall
+/// study at realistic noise its impact error is the offline smoother's
+/// already, its free-flight and steady errors 1.3x and 1.2x the smoother's
+/// (0.6x and 0.5x the filter's); `docs/estimators.md` has the whole curve.
 pub const DEFAULT_LAG: f64 = 0.05;
 
 /// The sample rate [`FixedLagSmoother::with_lag`] sizes its window for
@@ -288,6 +289,19 @@ pub trait FixedLag<
     /// See [`FixedLagSmoother::with_lag`].
     fn with_lag(model: Model<G, NQ, NV, NU, NF>, settings: KalmanSettings<NV>, lag: f64) -> Result<Self, Error>;
 
+    /// See [`FixedLagSmoother::update`].
+    fn update(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, NQ>,
+        v: &SVector<f64, NV>,
+        u: &SVector<f64, NU>,
+        acc: Option<&SVector<f64, NF>>,
+        out: &mut impl FnMut(Smoothed<NF>),
+    ) -> Result<(), Error> {
+        self.update_fresh(t, q, v, u, acc, &Fresh::all(acc.is_some()), out)
+    }
+
     /// See [`FixedLagSmoother::update_fresh`].
     #[allow(clippy::too_many_arguments)] // as the inherent method
     fn update_fresh(
@@ -303,6 +317,18 @@ pub trait FixedLag<
 
     /// See [`FixedLagSmoother::finish`].
     fn finish(&mut self, out: &mut impl FnMut(Smoothed<NF>));
+
+    /// See [`FixedLagSmoother::lag`].
+    fn lag(&self) -> f64;
+
+    /// See [`FixedLagSmoother::capacity`].
+    fn capacity(&self) -> usize;
+
+    /// See [`FixedLagSmoother::model`].
+    fn model(&self) -> &Model<G, NQ, NV, NU, NF>;
+
+    /// See [`FixedLagSmoother::set_model`].
+    fn set_model(&mut self, model: Model<G, NQ, NV, NU, NF>);
 
     /// See [`FixedLagSmoother::reset`].
     fn reset(&mut self);
@@ -359,6 +385,22 @@ impl<
 
     fn finish(&mut self, out: &mut impl FnMut(Smoothed<NF>)) {
         FixedLagSmoother::finish(self, out)
+    }
+
+    fn lag(&self) -> f64 {
+        self.lag
+    }
+
+    fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    fn model(&self) -> &Model<G, NQ, NV, NU, NF> {
+        self.filter.model()
+    }
+
+    fn set_model(&mut self, model: Model<G, NQ, NV, NU, NF>) {
+        self.filter.set_model(model)
     }
 
     fn reset(&mut self) {

@@ -106,6 +106,13 @@ pub fn replay_stream<
                 .into(),
         ]);
     }
+    if method == Method::FixedLag {
+        return Err(vec![
+            "the fixed-lag smoother reads uniform-rate logs (a CSV) for now; on a flight-stack log use --method \
+             kalman, which takes every sensor at its own rate"
+                .into(),
+        ]);
+    }
     let channels = map.channels();
     let mut settings = *settings;
     let has_acc = channels.contains(&Channel::Accelerometer);

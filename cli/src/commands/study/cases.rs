@@ -26,6 +26,10 @@ pub const REALISTIC: f64 = 1.0;
 pub const SEEDS: [u64; 4] = [1, 2, 3, 4];
 /// Observer and filter bandwidths swept [Hz].
 pub const BANDWIDTHS: [f64; 13] = [0.3, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 15.0, 20.0, 30.0, 50.0, 100.0];
+/// The fixed-lag smoother's lags swept at realistic noise [s] (the other
+/// cases run it at [`estimator::DEFAULT_LAG`] only): from the filter at the
+/// smoother's force rate (0) to a tenth of a second.
+pub const LAGS: [f64; 7] = [0.0, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1];
 /// A realistic first-order rotor lag [s]: small-drone motors with
 /// propellers have time constants of 20-90 ms.
 pub const ROTOR_LAG: f64 = 0.05;
@@ -188,6 +192,8 @@ pub struct Record {
     pub method: &'static str,
     /// Bandwidth [Hz] for the methods that have one.
     pub bandwidth: Option<f64>,
+    /// The fixed-lag smoother's lag [s].
+    pub lag: Option<f64>,
     /// RMSE in free flight [N].
     pub rmse_free_flight: f64,
     /// RMSE over the impact window [N].
@@ -219,24 +225,40 @@ pub const FREE_FLIGHT_SETTLED: f64 = 1.0;
 /// Free flight counts from here for `rmse_free_flight_after_2s` [s].
 pub const LEARNED: f64 = 2.0;
 
-/// The estimators of every case: the methods without a bandwidth once, the
-/// two with one at every bandwidth; the Kalman filter and the smoother with
-/// `kalman` (the case's sensor noise, thrust-scale estimation on).
+/// The estimators of a case: the methods without a bandwidth once, the
+/// two with one at every bandwidth, the fixed-lag smoother at every lag of
+/// `lags`; the Kalman filter and the smoothers with `kalman` (the case's
+/// sensor noise, thrust-scale estimation on).
 pub fn specs<const NV: usize>(
     weights: Option<SVector<f64, NV>>,
     kalman: estimator::KalmanOptions<NV>,
+    lags: &[f64],
 ) -> Vec<EstimatorSpec<NV>> {
     let mut out = Vec::new();
     for method in Method::ALL {
         let bandwidths: &[f64] = if method.has_bandwidth() { &BANDWIDTHS } else { &[estimator::DEFAULT_BANDWIDTH] };
+        let lags: &[f64] = if method == Method::FixedLag { lags } else { &[estimator::DEFAULT_LAG] };
         for &bandwidth in bandwidths {
-            out.push(EstimatorSpec {
-                method,
-                settings: EstimatorSettings { bandwidth, weights, kalman, ..Default::default() },
-            });
+            for &lag in lags {
+                let kalman = estimator::KalmanOptions { lag: Some(lag), ..kalman };
+                out.push(EstimatorSpec {
+                    method,
+                    settings: EstimatorSettings { bandwidth, weights, kalman, ..Default::default() },
+                });
+            }
         }
     }
     out
+}
+
+/// The lags the fixed-lag smoother runs at in `case`: every one of [`LAGS`]
+/// at realistic noise without the accelerometer, the default elsewhere.
+pub fn lags_of(case: &Case) -> &'static [f64] {
+    if case.group == "noise" && case.noise_level == REALISTIC {
+        &LAGS
+    } else {
+        &[estimator::DEFAULT_LAG]
+    }
 }
 
 /// Simulates one case from the base scenario.
@@ -271,7 +293,8 @@ pub fn run_case<
         estimate_thrust_scale: true,
         ..Default::default()
     };
-    let run = simulate(&sc, &specs(base.estimators.weights, kalman))?;
+    let specs = specs(base.estimators.weights, kalman, lags_of(case));
+    let run = simulate(&sc, &specs)?;
     let summary = summarize(&sc.name, &run);
     let t_c = run.first_contact().unwrap_or(f64::INFINITY);
     let peaks = run.estimates.iter().map(|column| {
@@ -285,10 +308,12 @@ pub fn run_case<
         .methods
         .iter()
         .zip(peaks)
-        .map(|(m, (free_flight_peak_after_1s, rmse_free_flight_after_2s))| Record {
+        .zip(&specs)
+        .map(|((m, (free_flight_peak_after_1s, rmse_free_flight_after_2s)), spec)| Record {
             case: case.clone(),
             method: m.method,
             bandwidth: m.bandwidth,
+            lag: (spec.method == Method::FixedLag).then_some(spec.settings.kalman.lag).flatten(),
             rmse_free_flight: m.rmse[0],
             rmse_impact: m.rmse[1],
             rmse_steady: m.rmse[2],
@@ -348,10 +373,17 @@ pub fn best_bandwidth(records: &[Record], noise_level: f64) -> f64 {
     BANDWIDTHS.iter().copied().min_by(|a, b| rmse(*a).total_cmp(&rmse(*b))).expect("BANDWIDTHS is not empty")
 }
 
-/// Selects `method` in `group` at `noise_level`, at `bandwidth` if it has one.
+/// Selects `method` in `group` at `noise_level`, at `bandwidth` if it has
+/// one, the fixed-lag smoother at its default lag.
 pub fn selects(r: &Record, group: &str, noise_level: f64, method: &str, bandwidth: f64) -> bool {
     r.case.group == group
         && r.case.noise_level == noise_level
         && r.method == method
         && r.bandwidth.is_none_or(|b| b == bandwidth)
+        && at_default_lag(r)
+}
+
+/// Whether a record is not the fixed-lag smoother's, or is it at its default lag.
+pub fn at_default_lag(r: &Record) -> bool {
+    r.lag.is_none_or(|l| l == estimator::DEFAULT_LAG)
 }

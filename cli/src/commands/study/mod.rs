@@ -40,9 +40,10 @@ pub fn study_model<
     let written = report::write_all(&records, &G::FORCE_AXES, seeds, out)?;
     print!("{}", report::markdown(&records, seeds));
     println!(
-        "\n{} simulations x {} estimators in {:.1} s on {} threads",
+        "\n{} simulations x {} estimators ({} more at realistic noise: the fixed-lag smoother's lags) in {:.1} s on {} threads",
         cases.len(),
-        cases::specs::<NV>(None, Default::default()).len(),
+        cases::specs::<NV>(None, Default::default(), &[estimator::DEFAULT_LAG]).len(),
+        cases::LAGS.len() - 1,
         started.elapsed().as_secs_f64(),
         rayon::current_num_threads()
     );

@@ -11,7 +11,8 @@ use flightlog::format::Numbers;
 use flightlog::output as atomic;
 
 use super::cases::{
-    best_bandwidth, mean, selects, Record, BANDWIDTHS, LEARNED, MODEL_ERRORS, NOISE_LEVELS, REALISTIC, ROTOR_LAG,
+    at_default_lag, best_bandwidth, mean, selects, Record, BANDWIDTHS, LAGS, LEARNED, MODEL_ERRORS, NOISE_LEVELS,
+    REALISTIC, ROTOR_LAG,
 };
 use crate::figures::{legend, mesh, method_color, register_font, style};
 
@@ -37,6 +38,7 @@ pub fn write_csv(records: &[Record], axes: &[&str], path: &Path) -> Result<(), S
             "accelerometer",
             "method",
             "bandwidth",
+            "lag",
             "rmse_free_flight",
             "rmse_impact",
             "rmse_steady",
@@ -66,6 +68,7 @@ pub fn write_csv(records: &[Record], axes: &[&str], path: &Path) -> Result<(), S
             let optional =
                 |v: Option<f64>, numbers: &mut Numbers| v.map_or(String::new(), |v| numbers.format(v).to_string());
             fields.push(optional(r.bandwidth, &mut numbers));
+            fields.push(optional(r.lag, &mut numbers));
             for v in [r.rmse_free_flight, r.rmse_impact, r.rmse_steady, r.rmse_total, r.steady_bias] {
                 fields.push(numbers.format(v).to_string());
             }
@@ -163,6 +166,34 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
         }
     }
 
+    writeln!(s, "\nThe fixed-lag smoother against its lag (each estimate made that long after its sample), realistic noise, mean over {seeds} seeds, between the filter and the offline smoother:\n").unwrap();
+    writeln!(s, "| method | RMSE free flight [N] | RMSE impact [N] | RMSE steady [N] | RMSE all [N] | settling [ms] |")
+        .unwrap();
+    writeln!(s, "|---|---:|---:|---:|---:|---:|").unwrap();
+    let lag_rows = core::iter::once((Method::Kalman, None))
+        .chain(LAGS.iter().map(|&l| (Method::FixedLag, Some(l))))
+        .chain(core::iter::once((Method::Smoother, None)));
+    for (method, lag) in lag_rows {
+        let keep = |r: &Record| {
+            r.case.group == "noise" && r.case.noise_level == REALISTIC && r.method == method.name() && r.lag == lag
+        };
+        let m = |f: &dyn Fn(&Record) -> f64| mean(records, keep, f);
+        let name = match lag {
+            Some(l) => format!("fixed-lag, {} ms", l * 1e3),
+            None => method.name().to_string(),
+        };
+        writeln!(
+            s,
+            "| {name} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {} |",
+            m(&|r| r.rmse_free_flight),
+            m(&|r| r.rmse_impact),
+            m(&|r| r.rmse_steady),
+            m(&|r| r.rmse_total),
+            settling(records, keep),
+        )
+        .unwrap();
+    }
+
     // One row per method, one column per model error of the truth.
     let bw0 = best_bandwidth(records, 0.0);
     let model_error_table = |s: &mut String, caption: &str, metric: Metric| {
@@ -177,7 +208,10 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
             write!(s, "| {} |", label(method, bw0)).unwrap();
             for (name, ..) in MODEL_ERRORS {
                 let keep = |r: &Record| {
-                    r.case.condition == name && r.method == method.name() && r.bandwidth.is_none_or(|b| b == bw0)
+                    r.case.condition == name
+                        && r.method == method.name()
+                        && r.bandwidth.is_none_or(|b| b == bw0)
+                        && at_default_lag(r)
                 };
                 write!(s, " {:.2e} |", mean(records, keep, metric)).unwrap();
             }
@@ -392,7 +426,12 @@ fn draw_model_error<DB: DrawingBackend>(
                 .map(|(name, ..)| {
                     mean(
                         records,
-                        |r| r.case.condition == *name && r.method == m.name() && r.bandwidth.is_none_or(|b| b == bw),
+                        |r| {
+                            r.case.condition == *name
+                                && r.method == m.name()
+                                && r.bandwidth.is_none_or(|b| b == bw)
+                                && at_default_lag(r)
+                        },
                         |r| r.steady_bias,
                     )
                 })
