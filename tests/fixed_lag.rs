@@ -123,6 +123,12 @@ pub(crate) fn a_full_window_or_a_bad_sample_loses_nothing<
     let log = log(&model);
     let settings = settings::<G, NQ, NV, NU, NF>(false);
     // A window of 5 samples for a 50 ms lag: each sample leaves early, counted.
+    println!(
+        "{}: {} bytes per sample, {} samples for the default lag",
+        G::NAME,
+        <Lag<G, NQ, NV, NU, NF> as FixedLag<G, NQ, NV, NU, NF>>::BYTES_PER_SAMPLE,
+        Lag::<G, NQ, NV, NU, NF>::with_lag(model, settings, estimator::DEFAULT_LAG).unwrap().capacity()
+    );
     let mut small = Lag::<G, NQ, NV, NU, NF>::new(model, settings, 0.05, 5).unwrap();
     let out = run(&mut small, &log);
     assert_eq!(out.len(), log.len());

@@ -10,8 +10,11 @@
 //!   scale estimated, steady-contact bias and free-flight RMSE after 2 s at
 //!   most 0.03 N, where every full-model method reads a phantom force;
 //! * the accelerometer lowers the whole-run RMSE;
-//! * the smoother's whole-run RMSE is below the filter's (the issue's
-//!   target of half is missed: see docs/estimators.md).
+//! * the smoother's whole-run RMSE is below the filter's (an earlier
+//!   target of half is missed: see docs/estimators.md);
+//! * the smoother's free-flight and impact RMSE are at most the filter's
+//!   and its steady-contact RMSE at most half, and the fixed-lag smoother
+//!   at 50 ms meets the same.
 //!
 //! Fails on: a filter that does not use the model's prediction (it would
 //! do no better than the observer), a thrust-scale state that is not
@@ -105,10 +108,35 @@ fn the_accelerometer_and_the_smoother_each_lower_the_error() {
     let with_accelerometer = whole_run("accelerometer", "kalman");
     let smoother = whole_run("noise", "smoother");
     // Measured: 0.1095 N, 0.0214 N with the accelerometer (the impact is
-    // where it helps: 0.489 -> 0.090 N), 0.094 N smoothed.
+    // where it helps: 0.489 -> 0.090 N), 0.100 N smoothed.
     println!("whole run: kalman {filter:.4} N, with accelerometer {with_accelerometer:.4} N, smoother {smoother:.4} N");
     assert!(with_accelerometer <= 0.5 * filter, "accelerometer {with_accelerometer} N vs {filter} N without");
     assert!(smoother < filter, "smoother {smoother} N vs filter {filter} N");
     let smoothed_accelerometer = whole_run("accelerometer", "smoother");
     assert!(smoothed_accelerometer < with_accelerometer, "{smoothed_accelerometer} N vs {with_accelerometer} N");
+}
+
+#[test]
+fn the_smoothers_halve_the_steady_error_without_losing_the_impact_or_the_free_flight() {
+    // The targets for the impact-aware smoother, and the fixed-lag
+    // smoother at its default 50 ms between the filter and it. Measured
+    // (free flight, impact, steady): kalman 8.05 mN, 0.489 N, 4.40 mN;
+    // smoother 3.70 mN, 0.448 N, 1.70 mN; fixed-lag 4.95 mN, 0.448 N,
+    // 2.08 mN. Fails on: a smoother that smooths across the impact (its
+    // impact error rises above the filter's), one that walks the force at
+    // the filter's rate (steady 2.55 mN: above half), a fixed-lag window
+    // that hands on filtered estimates (steady 2.76 mN at a lag of 0).
+    let noise = records(|c| c.group == "noise" && c.noise_level == REALISTIC);
+    let at = |method: &str, metric: fn(&Record) -> f64| {
+        mean(&noise, |r| r.method == method && r.lag.is_none_or(|l| l == estimator::DEFAULT_LAG), metric)
+    };
+    let phases: [(&str, fn(&Record) -> f64); 3] =
+        [("free flight", |r| r.rmse_free_flight), ("impact", |r| r.rmse_impact), ("steady", |r| r.rmse_steady)];
+    for (phase, metric) in phases {
+        let (filter, smoother, fixed_lag) = (at("kalman", metric), at("smoother", metric), at("fixed-lag", metric));
+        println!("{phase}: kalman {filter:.3e}, smoother {smoother:.3e}, fixed-lag {fixed_lag:.3e} N");
+        let bound = if phase == "steady" { 0.5 * filter } else { filter };
+        assert!(smoother <= bound, "{phase}: smoother {smoother} N vs filter {filter} N");
+        assert!(fixed_lag <= bound, "{phase}: fixed-lag {fixed_lag} N vs filter {filter} N");
+    }
 }

@@ -140,6 +140,23 @@ fn friction_shows_in_the_tangential_components_of_the_estimates() {
 }
 
 #[test]
+fn the_smoothers_do_not_carry_the_contact_back_across_the_impact() {
+    // Fails on: a backward pass that smooths across a detected jump (the
+    // steady force carried back over the 30 ms decay after the spike:
+    // impact RMSE 0.57 N against the filter's 0.29 N before the break was
+    // made), a fixed-lag smoother that does not break where the offline
+    // one does. Measured: impact RMSE kalman 0.290 N, smoother 0.253 N,
+    // fixed-lag 0.251 N; free flight 6.6, 3.6 and 4.0 mN.
+    let (_, s) = run(&wall3d_text());
+    let kalman = method(&s, "kalman");
+    for name in ["smoother", "fixed-lag"] {
+        let m = method(&s, name);
+        assert!(m.rmse[1] <= kalman.rmse[1], "{name}: impact RMSE {} vs the filter's {}", m.rmse[1], kalman.rmse[1]);
+        assert!(m.rmse[0] <= kalman.rmse[0], "{name}: free flight {} vs the filter's {}", m.rmse[0], kalman.rmse[0]);
+    }
+}
+
+#[test]
 fn the_controller_keeps_tilt_yaw_and_altitude_bounded_on_the_way_to_the_wall() {
     // Fails on: a broken tilt clamp, yaw left uncontrolled, or altitude
     // lost while the thrust tilts (the collective thrust not divided by
