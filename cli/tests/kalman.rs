@@ -130,7 +130,8 @@ fn the_smoothers_halve_the_steady_error_without_losing_the_impact_or_the_free_fl
     let at = |method: &str, metric: fn(&Record) -> f64| {
         mean(&noise, |r| r.method == method && r.lag.is_none_or(|l| l == estimator::DEFAULT_LAG), metric)
     };
-    let phases: [(&str, fn(&Record) -> f64); 3] =
+    type Metric = fn(&Record) -> f64;
+    let phases: [(&str, Metric); 3] =
         [("free flight", |r| r.rmse_free_flight), ("impact", |r| r.rmse_impact), ("steady", |r| r.rmse_steady)];
     for (phase, metric) in phases {
         let (filter, smoother, fixed_lag) = (at("kalman", metric), at("smoother", metric), at("fixed-lag", metric));

@@ -65,7 +65,8 @@ def estimate(model, method, t, q, v, u, acc=None, **settings):
     ``q`` (N, nq), ``v`` (N, nv), ``u`` (N, nu), ``acc`` (N, nf) or None.
     The settings are ``am estimate``'s flags in snake_case: ``bandwidth``,
     ``weights``, ``generalized_force_noise``, ``force_noise``, ``sigma_q``,
-    ``sigma_v``, ``sigma_acc``, ``estimate_thrust_scale``, ``force_rate``.
+    ``sigma_v``, ``sigma_acc``, ``estimate_thrust_scale``, ``force_rate``,
+    ``lag`` (the fixed-lag smoother's, in seconds).
 
     Returns a dict: ``t``, ``force`` (N, nf), ``sigma_min``, ``resolved``,
     ``estimated`` (whether the row has an estimate), ``thrust_scale`` (with

@@ -23,7 +23,7 @@ fn method_of(name: &str) -> PyResult<Method> {
 }
 
 /// The settings `am estimate` takes as flags, by their snake_case names.
-const SETTINGS: [&str; 9] = [
+const SETTINGS: [&str; 10] = [
     "bandwidth",
     "weights",
     "generalized_force_noise",
@@ -33,6 +33,7 @@ const SETTINGS: [&str; 9] = [
     "sigma_acc",
     "estimate_thrust_scale",
     "force_rate",
+    "lag",
 ];
 
 /// One value for every speed, or one per speed, each positive (the flags' rule).
@@ -92,6 +93,9 @@ fn settings_of<const NV: usize>(
             "sigma_acc" => s.kalman.sigma_acc = Some(positive(&key, number()?)?),
             "estimate_thrust_scale" => s.kalman.estimate_thrust_scale = value.is_truthy()?,
             "force_rate" => s.kalman.force_rate = Some(positive(&key, number()?)?),
+            "lag" => {
+                s.kalman.lag = Some(flightlog::settings::nonnegative(&key, number()?).map_err(InputError::new_err)?)
+            }
             _ => {
                 return Err(pyo3::exceptions::PyTypeError::new_err(format!(
                     "unknown setting {key:?} (settings: {})",

@@ -63,8 +63,9 @@ def test_estimator_refuses_a_sample_and_stays_as_it_was(wall):
 
 
 def test_offline_method_and_bad_model_errors():
-    with pytest.raises(am.InputError, match="whole log"):
-        am.Estimator("planar4", "smoother")
+    for method in ("smoother", "fixed-lag"):
+        with pytest.raises(am.InputError, match="samples after it"):
+            am.Estimator("planar4", method)
     with pytest.raises(am.ModelError, match="unknown model"):
         am.Model("planar5")
     with pytest.raises(am.ModelError, match="base_mass"):

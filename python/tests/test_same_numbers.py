@@ -58,6 +58,20 @@ def test_settings_are_the_flags(wall, am_binary, tmp_path):
     assert not np.array_equal(default["force"], got["force"], equal_nan=True)
 
 
+def test_the_fixed_lag_smoother_takes_its_lag_as_the_flag_does(wall, am_binary, tmp_path):
+    model, _, path = wall
+    out_csv = tmp_path / "out.csv"
+    run(am_binary, "estimate", "--model", "planar4", "--method", "fixed-lag", "--lag", "0.01", "--input", str(path), "--out", str(out_csv))
+    expected = read_csv(out_csv)
+    t, q, v, u, acc = arrays_of(model, read_csv(path))
+    got = am.estimate(model, "fixed-lag", t, q, v, u, acc, lag=0.01)
+    assert np.array_equal(got["force"][:, 0], expected["fx"], equal_nan=True)
+    default = am.estimate(model, "fixed-lag", t, q, v, u, acc)
+    assert not np.array_equal(default["force"], got["force"], equal_nan=True)
+    with pytest.raises(am.InputError, match="lag"):
+        am.estimate(model, "fixed-lag", t, q, v, u, acc, lag=-1.0)
+
+
 def test_non_contiguous_and_non_float_input_is_read_as_given(wall):
     model, log, _ = wall
     t, q, v, u, acc = arrays_of(model, log)

@@ -21,7 +21,10 @@
 //!   `age_<channel>` says how old each channel's newest sample was [s],
 //!   and `thrust_scale` the filter's estimate when it estimates one.
 //!
-//! The smoother is not offered here: it needs a uniform-rate log (a CSV).
+//! * **The fixed-lag smoother** takes every instant as the filter does,
+//!   and hands each row on `lag` later with the ages it had (`lagged.rs`).
+//!
+//! The offline smoother is not offered here: it needs a uniform-rate log (a CSV).
 //!
 //! Off line, [`interpolated_samples`] gives a sample at every instant
 //! with each state interpolated between its own samples instead of held
@@ -29,12 +32,16 @@
 
 use std::io;
 
-use estimator::{AnyEstimator, Error, EstimatorSettings, GeneratedModel, KalmanFilter, Method, Model, Parameters as _};
+use estimator::{
+    AnyEstimator, Error, EstimatorSettings, FixedLag, GeneratedModel, KalmanFilter, KalmanSmoother, Method, Model,
+    Parameters as _,
+};
 
 use crate::logmap::{Channel, CompiledMap, LogIndex};
 use crate::message::Message;
 use crate::replay::Row;
 
+mod lagged;
 pub mod reorder;
 mod resample;
 mod stream;
@@ -101,15 +108,8 @@ pub fn replay_stream<
 ) -> Result<usize, Vec<String>> {
     if method == Method::Smoother {
         return Err(vec![
-            "the smoother needs a uniform-rate log (a CSV); on a flight-stack log use --method kalman, which \
-             takes every sensor at its own rate"
-                .into(),
-        ]);
-    }
-    if method == Method::FixedLag {
-        return Err(vec![
-            "the fixed-lag smoother reads uniform-rate logs (a CSV) for now; on a flight-stack log use --method \
-             kalman, which takes every sensor at its own rate"
+            "the smoother needs a uniform-rate log (a CSV); on a flight-stack log use --method kalman or \
+             fixed-lag, which take every sensor at its own rate"
                 .into(),
         ]);
     }
@@ -124,14 +124,26 @@ pub fn replay_stream<
         settings.kalman.sigma_acc = Some(estimator::sample_sigma(estimator::ICM42688P_DENSITY, rate));
     }
     let model = model.with_resolution(settings.resolution).map_err(|e| vec![format!("{}: {e}", method.name())])?;
-    let estimator =
-        AnyEstimator::with_settings(method, model, &settings).map_err(|e| vec![format!("{}: {e}", method.name())])?;
     let accelerometer_channel = settings.kalman.sigma_acc.is_some();
-    let thrust_scale = settings.reports_thrust_scale(method);
     let mut held = Held::<NQ, NV, NU, NF>::new(G::QUATERNION, accelerometer_channel);
     held.drift.newtons = G::STRUCTURE.rotors.iter().map(|r| model.params().as_slice()[r.thrust_scale]).collect();
     let mut ws = estimator::Workspace::new();
     held.drift.mass = estimator::compute_mass_matrix(&model, &mut ws, &held.q).map_or(0.0, |m| m[(0, 0)]);
+    if method == Method::FixedLag {
+        let lag = settings.kalman.lag.unwrap_or(estimator::DEFAULT_LAG);
+        let smoother =
+            <<G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag as FixedLag<G, NQ, NV, NU, NF>>::with_lag(
+                model,
+                settings.kalman.settings::<G, NQ, NU, NF>(),
+                lag,
+            )
+            .map_err(|e| vec![format!("{}: {e}", method.name())])?;
+        let mut sink = lagged::Lagged::<G, NQ, NV, NU, NF>::new(smoother, channels.into_iter().collect(), rows, warn);
+        return stream::run::<G, NQ, NV, NU, NF>(map, index, options, messages, &mut held, &mut sink);
+    }
+    let estimator =
+        AnyEstimator::with_settings(method, model, &settings).map_err(|e| vec![format!("{}: {e}", method.name())])?;
+    let thrust_scale = settings.reports_thrust_scale(method);
     let mut ctx =
         Context { estimator, channels: channels.into_iter().collect(), thrust_scale, rows, warn, extra: Vec::new() };
     stream::run::<G, NQ, NV, NU, NF>(map, index, options, messages, &mut held, &mut ctx)
@@ -161,7 +173,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         let ready = held.ready(&self.channels);
         let mut row = Row::empty(t);
         if ready {
-            self.watch_silence(held, t);
+            watch_silence(&self.channels, held, t, self.warn);
             let acc = held.fresh_acc.then_some(held.acc);
             let motors_age = held.last.get(&Channel::Motors).map_or(0.0, |l| t - l);
             held.fresh.accelerometer_extra_variance = held.drift.extra_variance(motors_age);
@@ -181,14 +193,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
                     (self.warn)(format!("t = {t} s: {e}; it restarts at the next sample"));
                     estimator::ForceEstimator::reset(&mut self.estimator);
                 }
-                Some(Err(
-                    e @ (Error::QuaternionNotUnit { .. }
-                    | Error::NegativeTension { .. }
-                    | Error::Implausible { .. }
-                    | Error::TimeJump { .. }
-                    | Error::IrregularInterval { .. }),
-                )) => (self.warn)(format!("t = {t} s: {e}; no estimate here")),
-                Some(Err(e)) => return Err(vec![format!("t = {t} s: {e}")]),
+                Some(Err(e)) => (self.warn)(refused(t, e)?),
                 None => {}
             }
         }
@@ -198,7 +203,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         }
         let extra = &mut self.extra;
         extra.clear();
-        extra.extend(self.channels.iter().map(|c| held.last.get(c).map_or(f64::NAN, |l| t - l)));
+        extra.extend(ages(&self.channels, held, t));
         if self.thrust_scale {
             extra.push(match &self.estimator {
                 AnyEstimator::Kalman(k) if ready => k.thrust_scale(),
@@ -214,26 +219,50 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     }
 }
 
-impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>
-    Context<'_, G, NQ, NV, NU, NF>
-{
-    /// Says when a channel falls silent (once per silence).
-    fn watch_silence(&mut self, held: &mut Held<NQ, NV, NU, NF>, t: f64) {
-        for c in &self.channels {
-            let (Some(&last), Some(&interval)) = (held.last.get(c), held.interval.get(c)) else { continue };
-            let age = t - last;
-            let silent = age > (SILENT_INTERVALS * interval).max(SILENT_MIN);
-            let was = held.silent.get(c).copied().unwrap_or(false);
-            if silent && !was {
-                (self.warn)(format!(
-                    "t = {t} s: {} silent for {age:.3} s (it usually comes every {interval:.4} s); the filter predicts \
-                     through, its uncertainty growing",
-                    c.name()
-                ));
-            }
-            held.silent.insert(*c, silent);
-        }
+/// What an instant an estimator refused means: a warning (no estimate
+/// there, the run goes on) for what a field log holds now and then, or the
+/// problem that stops the run.
+fn refused(t: f64, e: Error) -> Result<String, Vec<String>> {
+    match e {
+        Error::QuaternionNotUnit { .. }
+        | Error::NegativeTension { .. }
+        | Error::Implausible { .. }
+        | Error::TimeJump { .. }
+        | Error::IrregularInterval { .. } => Ok(format!("t = {t} s: {e}; no estimate here")),
+        e => Err(vec![format!("t = {t} s: {e}")]),
     }
+}
+
+/// Says when a channel falls silent (once per silence).
+fn watch_silence<const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    channels: &[Channel],
+    held: &mut Held<NQ, NV, NU, NF>,
+    t: f64,
+    warn: &mut dyn FnMut(String),
+) {
+    for c in channels {
+        let (Some(&last), Some(&interval)) = (held.last.get(c), held.interval.get(c)) else { continue };
+        let age = t - last;
+        let silent = age > (SILENT_INTERVALS * interval).max(SILENT_MIN);
+        let was = held.silent.get(c).copied().unwrap_or(false);
+        if silent && !was {
+            warn(format!(
+                "t = {t} s: {} silent for {age:.3} s (it usually comes every {interval:.4} s); the filter predicts \
+                 through, its uncertainty growing",
+                c.name()
+            ));
+        }
+        held.silent.insert(*c, silent);
+    }
+}
+
+/// Each channel's age at `t` [s] (NaN before its first sample), in `channels`' order.
+fn ages<'a, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
+    channels: &'a [Channel],
+    held: &'a Held<NQ, NV, NU, NF>,
+    t: f64,
+) -> impl Iterator<Item = f64> + 'a {
+    channels.iter().map(move |c| held.last.get(c).map_or(f64::NAN, |l| t - l))
 }
 
 #[cfg(test)]
@@ -269,8 +298,11 @@ mod tests {
         Message { topic: topic.into(), fields, position: 0 }
     }
 
-    #[test]
-    fn a_silent_channel_is_predicted_through_and_reported() {
+    /// A hovering tool quadrotor's 4 s, every sensor at its own rate, the
+    /// position silent between 1 and 2 s, through `method`: the extra
+    /// columns, every row with its extra values, the warnings.
+    #[allow(clippy::type_complexity)]
+    fn hover(method: Method, settings: &EstimatorSettings<6>) -> (Vec<String>, Vec<(Row<3>, Vec<f64>)>, Vec<String>) {
         let map = LogMap {
             position: feed("pos", &["x", "y", "z"]),
             velocity: feed("pos", &["vx", "vy", "vz"]),
@@ -285,7 +317,10 @@ mod tests {
         let mut messages = Vec::new();
         for k in 0..800 {
             let t = k as f64 * 0.005;
-            messages.push(message("gyro", t, &[("p", 0.0), ("q", 0.0), ("r", 0.0)]));
+            // A gyro that reads a few mrad/s of noise (a deterministic
+            // stand-in), so that the smoothers have something to smooth.
+            let wobble = 3e-3 * (k as f64 * 1.7).sin();
+            messages.push(message("gyro", t, &[("p", wobble), ("q", -wobble), ("r", 0.5 * wobble)]));
             if k % 2 == 0 {
                 messages.push(message("att", t, &[("w", 1.0), ("i", 0.0), ("j", 0.0), ("k", 0.0)]));
             }
@@ -302,26 +337,34 @@ mod tests {
             *index.topics.entry(m.topic.to_string()).or_default() += 1;
         }
         let mut compiled = CompiledMap::compile::<Tool, 7, 6, 4, 3>(&map, &index, "test").unwrap();
-        let columns = extra_columns::<6>(&compiled, Method::Kalman, &EstimatorSettings::default());
-        let age = columns.iter().position(|c| c == "age_position").unwrap();
+        let columns = extra_columns::<6>(&compiled, method, settings);
         let mut rows = Vec::new();
         let mut warnings = Vec::new();
         let n = replay_stream(
             Model::with_defaults(),
-            Method::Kalman,
-            &EstimatorSettings::default(),
+            method,
+            settings,
             &StreamOptions::default(),
             &mut compiled,
             &index,
             messages.into_iter().map(Ok),
             &mut |row, extra| {
-                rows.push((row.t, row.force, extra[age]));
+                rows.push((*row, extra.to_vec()));
                 Ok(())
             },
             &mut |w| warnings.push(w),
         )
         .unwrap();
-        assert_eq!(n, 800, "a row per gyro sample, through the silence");
+        assert_eq!(n, rows.len());
+        (columns, rows, warnings)
+    }
+
+    #[test]
+    fn a_silent_channel_is_predicted_through_and_reported() {
+        let (columns, rows, warnings) = hover(Method::Kalman, &EstimatorSettings::default());
+        let age = columns.iter().position(|c| c == "age_position").unwrap();
+        let rows: Vec<_> = rows.iter().map(|(row, extra)| (row.t, row.force, extra[age])).collect();
+        assert_eq!(rows.len(), 800, "a row per gyro sample, through the silence");
         let silent: Vec<&String> = warnings.iter().filter(|w| w.contains("position silent")).collect();
         assert_eq!(silent.len(), 1, "{warnings:?}");
         let oldest = rows.iter().map(|r| r.2).fold(0.0, f64::max);
@@ -330,5 +373,45 @@ mod tests {
         // Hovering with no contact: the filter's force stays near zero through it.
         let worst = rows.iter().skip(40).map(|r| r.1.norm()).fold(0.0, f64::max);
         assert!(worst < 0.2, "force {worst} N while the position was silent");
+    }
+
+    #[test]
+    fn the_fixed_lag_smoother_hands_every_row_on_in_order_with_its_own_ages() {
+        //! Fails on: rows handed on out of order or with the ages of the
+        //! instant they came out at, a window not drained at the end of the
+        //! log, instants fed to the smoother that the filter does not take.
+        let slow = EstimatorSettings::<6> {
+            kalman: estimator::KalmanOptions {
+                force_rate: Some(0.05 * estimator::SMOOTHER_FORCE_RATE_RATIO),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let (columns, filtered, _) = hover(Method::Kalman, &slow);
+        // Lag 0: the filter at the smoother's force rate, row for row.
+        let now = EstimatorSettings::<6> {
+            kalman: estimator::KalmanOptions { lag: Some(0.0), ..Default::default() },
+            ..Default::default()
+        };
+        let (lag_columns, at_once, _) = hover(Method::FixedLag, &now);
+        assert_eq!(lag_columns, columns);
+        assert_eq!(at_once.len(), filtered.len());
+        for (k, (a, b)) in at_once.iter().zip(&filtered).enumerate() {
+            assert_eq!(a.0.t, b.0.t, "row {k}");
+            assert!(a.0.force.iter().zip(&b.0.force).all(|(x, y)| x.to_bits() == y.to_bits()), "row {k}");
+            assert!(a.1.iter().zip(&b.1).all(|(x, y)| x.to_bits() == y.to_bits()), "row {k}: ages");
+        }
+        // 50 ms: every row, in order, with the ages of its own instant, a
+        // smoothed force (not the filter's), the last ones at the end.
+        let (_, lagged, warnings) = hover(Method::FixedLag, &EstimatorSettings::default());
+        assert_eq!(lagged.len(), filtered.len(), "{warnings:?}");
+        let mut differs = false;
+        for (k, (a, b)) in lagged.iter().zip(&filtered).enumerate() {
+            assert_eq!(a.0.t, b.0.t, "row {k}");
+            assert!(a.1.iter().zip(&b.1).all(|(x, y)| x.to_bits() == y.to_bits()), "row {k}: ages");
+            assert_eq!(a.0.resolved.is_some(), b.0.resolved.is_some(), "row {k}");
+            differs |= a.0.force != b.0.force && a.0.resolved.is_some();
+        }
+        assert!(differs);
     }
 }

@@ -21,6 +21,11 @@ pub(super) trait Instants<const NQ: usize, const NV: usize, const NU: usize, con
     fn instant(&mut self, held: &mut Held<NQ, NV, NU, NF>, t: f64, output: bool) -> Result<usize, Vec<String>>;
     /// A warning about the log.
     fn warn(&mut self, warning: String);
+    /// The end of the log: what the sink still holds (the fixed-lag
+    /// smoother's window). Returns the rows it wrote.
+    fn finish(&mut self) -> Result<usize, Vec<String>> {
+        Ok(0)
+    }
 }
 
 /// The latest value of everything, and what arrived at this instant.
@@ -221,6 +226,7 @@ pub(super) fn run<
     if let Some(t) = instant {
         count += sink.instant(held, t, output_now)?;
     }
+    count += sink.finish()?;
     if reorder.dropped > 0 {
         sink.warn(format!(
             "{} measurement(s) arrived more than the {REORDER_WINDOW} s reorder window late (the latest {:.3} s) \
