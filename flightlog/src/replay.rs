@@ -309,16 +309,7 @@ pub fn replay_samples<
             break;
         }
     }
-    if problems.len() >= MAX_REPORTED {
-        problems.truncate(MAX_REPORTED);
-        problems.push(format!("stopped after {MAX_REPORTED} problems"));
-    }
-    if problems.is_empty() && count == 0 {
-        problems.push("the log has no data rows".into());
-    }
-    if !problems.is_empty() {
-        return Err(problems);
-    }
+    verdict(problems, count)?;
     if !method.is_causal() {
         smooth_rows(model, &settings, &held, (noun, &held_lines), &left_out, count, rows)?;
     }
@@ -429,16 +420,7 @@ fn replay_fixed_lag<
         }
         count += 1;
     }
-    if problems.len() >= MAX_REPORTED {
-        problems.truncate(MAX_REPORTED);
-        problems.push(format!("stopped after {MAX_REPORTED} problems"));
-    }
-    if problems.is_empty() && count == 0 {
-        problems.push("the log has no data rows".into());
-    }
-    if !problems.is_empty() {
-        return Err(problems);
-    }
+    verdict(problems, count)?;
     smoother.finish(&mut |e| handed.push(e));
     for e in handed.drain(..) {
         hand_on(&mut waiting, Some(e), true);
@@ -454,6 +436,23 @@ fn replay_fixed_lag<
     match failed {
         Some(e) => Err(vec![format!("writing the estimates: {e}")]),
         None => Ok(count),
+    }
+}
+
+/// The end of a replay's reading: the problems found (capped, with a
+/// note when they were), or one when the log held no data row.
+fn verdict(mut problems: Vec<String>, count: usize) -> Result<(), Vec<String>> {
+    if problems.len() >= MAX_REPORTED {
+        problems.truncate(MAX_REPORTED);
+        problems.push(format!("stopped after {MAX_REPORTED} problems"));
+    }
+    if problems.is_empty() && count == 0 {
+        problems.push("the log has no data rows".into());
+    }
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(problems)
     }
 }
 

@@ -151,18 +151,7 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
     for method in [Method::Kalman, Method::Smoother] {
         for (group, what) in [("noise", "without"), ("accelerometer", "with")] {
             let keep = |r: &Record| selects(r, group, REALISTIC, method.name(), bw);
-            let m = |f: &dyn Fn(&Record) -> f64| mean(records, keep, f);
-            writeln!(
-                s,
-                "| {}, {what} accelerometer | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {} |",
-                method.name(),
-                m(&|r| r.rmse_free_flight),
-                m(&|r| r.rmse_impact),
-                m(&|r| r.rmse_steady),
-                m(&|r| r.rmse_total),
-                settling(records, keep),
-            )
-            .unwrap();
+            phase_row(&mut s, &format!("{}, {what} accelerometer", method.name()), records, keep);
         }
     }
 
@@ -177,21 +166,11 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
         let keep = |r: &Record| {
             r.case.group == "noise" && r.case.noise_level == REALISTIC && r.method == method.name() && r.lag == lag
         };
-        let m = |f: &dyn Fn(&Record) -> f64| mean(records, keep, f);
         let name = match lag {
             Some(l) => format!("fixed-lag, {} ms", l * 1e3),
             None => method.name().to_string(),
         };
-        writeln!(
-            s,
-            "| {name} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {} |",
-            m(&|r| r.rmse_free_flight),
-            m(&|r| r.rmse_impact),
-            m(&|r| r.rmse_steady),
-            m(&|r| r.rmse_total),
-            settling(records, keep),
-        )
-        .unwrap();
+        phase_row(&mut s, &name, records, keep);
     }
 
     // One row per method, one column per model error of the truth.
@@ -241,6 +220,22 @@ pub fn markdown(records: &[Record], seeds: usize) -> String {
         writeln!(s).unwrap();
     }
     s
+}
+
+/// A table row `| name | RMSE free flight | impact | steady | all | settling |`,
+/// each the mean over the records `keep` selects.
+fn phase_row(s: &mut String, name: &str, records: &[Record], keep: impl Fn(&Record) -> bool + Copy) {
+    let m = |f: &dyn Fn(&Record) -> f64| mean(records, keep, f);
+    writeln!(
+        s,
+        "| {name} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {} |",
+        m(&|r| r.rmse_free_flight),
+        m(&|r| r.rmse_impact),
+        m(&|r| r.rmse_steady),
+        m(&|r| r.rmse_total),
+        settling(records, keep),
+    )
+    .unwrap();
 }
 
 /// Mean settling time [ms] of the records `keep` selects that settle, or "never".
