@@ -14,7 +14,7 @@
 //! force rate).
 //!
 //! Memory is reserved once, at construction, for `capacity` samples (an
-//! NX x NX gain each: 9.8 kB for spatial4, 2.9 kB for planar4); a sample
+//! NX x NX gain most of each sample: 10.7 kB for spatial4, 3.4 kB for planar4); a sample
 //! leaves early when the window is full, and [`FixedLagSmoother::shortened`]
 //! counts those. An update allocates nothing. Cost: one backward step (an
 //! NX x NX product and the manifold's difference and sum) per sample in
