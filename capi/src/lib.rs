@@ -27,8 +27,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use estimator::nalgebra::SVector;
 pub use estimator::Status;
 use estimator::{
-    AnyEstimator, Estimate, FixedLag, ForceEstimator, GeneratedModel, KalmanSettings, KalmanSmoother, Method, Model,
-    Parameters, Smoothed,
+    AnyEstimator, Estimate, FixedLag, ForceEstimator, GeneratedModel, KalmanSmoother, Method, Model, Parameters,
+    Smoothed,
 };
 use std::collections::VecDeque;
 
@@ -103,12 +103,12 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
     /// The smoother with the filter's defaults and lag `lag` [s]; its
     /// queue reserved so that no update allocates.
     fn new(model: Model<G, NQ, NV, NU, NF>, lag: f64) -> Result<Box<Self>, Status> {
-        let settings = KalmanSettings::defaults::<G, NQ, NU, NF>();
-        let smoother =
-            <<G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag as FixedLag<G, NQ, NV, NU, NF>>::with_lag(
-                model, settings, lag,
-            )
-            .map_err(|e| e.status())?;
+        // The filter's defaults (as AM_METHOD_KALMAN's) and the lag.
+        let settings = estimator::EstimatorSettings::<NV> {
+            kalman: estimator::KalmanOptions { lag: Some(lag), ..Default::default() },
+            ..Default::default()
+        };
+        let smoother = settings.fixed_lag(model).map_err(|e| e.status())?;
         let mut ready = VecDeque::new();
         ready.try_reserve_exact(smoother.capacity() + 2).map_err(|_| Status::InvalidArgument)?;
         Ok(Box::new(Self { smoother, ready }))

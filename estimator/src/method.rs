@@ -143,6 +143,24 @@ impl<const NV: usize> EstimatorSettings<NV> {
     pub fn reports_thrust_scale(&self, method: Method) -> bool {
         method == Method::Kalman && self.kalman.estimate_thrust_scale
     }
+
+    /// The fixed-lag smoother these settings describe for `model`: the
+    /// filter's settings ([`KalmanOptions::settings`]) and the lag (or
+    /// [`crate::DEFAULT_LAG`]), its window sized by
+    /// [`crate::FixedLagSmoother::with_lag`] (std only).
+    #[cfg(feature = "std")]
+    pub fn fixed_lag<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NU: usize, const NF: usize>(
+        &self,
+        model: crate::Model<G, NQ, NV, NU, NF>,
+    ) -> Result<<G::Kalman as crate::KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag, crate::Error> {
+        use crate::FixedLag;
+        let lag = self.kalman.lag.unwrap_or(crate::DEFAULT_LAG);
+        <G::Kalman as crate::KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag::with_lag(
+            model,
+            self.kalman.settings::<G, NQ, NU, NF>(),
+            lag,
+        )
+    }
 }
 
 /// What a scenario or the command line changes of the Kalman filter's

@@ -18,6 +18,7 @@ pub mod cdr;
 pub mod csv_log;
 pub mod csv_messages;
 pub mod format;
+mod lagged_rows;
 pub mod lines;
 pub mod logmap;
 pub mod mcap_log;

@@ -30,7 +30,6 @@
 //! go to the Kalman filter and the smoother, with `--sigma-acc` or the
 //! default: the TDK ICM-42688-P's noise density over a 1 kHz log's band.
 
-use std::collections::VecDeque;
 use std::io::{self, Read, Write};
 
 use estimator::nalgebra::SVector;
@@ -41,6 +40,7 @@ use estimator::{
 use estimator::{EstimatorSettings, Method};
 
 use crate::csv_log::{CsvLog, LogSample};
+use crate::lagged_rows::LaggedRows;
 
 /// At most this many problems are listed before the replay stops.
 pub const MAX_REPORTED: usize = 20;
@@ -334,43 +334,13 @@ fn replay_fixed_lag<
     rows: &mut dyn FnMut(&Row<NF>) -> io::Result<()>,
     warn: &mut dyn FnMut(String),
 ) -> Result<usize, Vec<String>> {
-    let name = Method::FixedLag.name();
-    let lag = settings.kalman.lag.unwrap_or(estimator::DEFAULT_LAG);
-    let mut smoother =
-        <<G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag as FixedLag<G, NQ, NV, NU, NF>>::with_lag(
-            model,
-            settings.kalman.settings::<G, NQ, NU, NF>(),
-            lag,
-        )
-        .map_err(|e| vec![format!("{name}: {e}")])?;
-    // Rows read and not yet handed on: (time, whether the smoother took it).
-    let mut waiting: VecDeque<(f64, bool)> = VecDeque::new();
+    let mut smoother = settings.fixed_lag(model).map_err(|e| vec![format!("{}: {e}", Method::FixedLag.name())])?;
+    let mut waiting = LaggedRows::default();
     let mut problems = Vec::new();
     let mut count = 0usize;
-    let mut failed: Option<io::Error> = None;
     // What one update hands on (a sample at a time at a uniform rate).
     let mut handed: Vec<Smoothed<NF>> = Vec::new();
-    // Hands on the next taken row with its estimate, and every refused row before it.
-    let mut hand_on = |waiting: &mut VecDeque<(f64, bool)>, smoothed: Option<Smoothed<NF>>, live: bool| {
-        while let Some(&(t, taken)) = waiting.front() {
-            if taken && smoothed.is_none() {
-                break;
-            }
-            waiting.pop_front();
-            let row = match (taken, smoothed) {
-                (true, Some(s)) => Row::of(s.t, s.estimate.as_ref()),
-                _ => Row::empty(t),
-            };
-            if live && failed.is_none() {
-                if let Err(e) = rows(&row) {
-                    failed = Some(e);
-                }
-            }
-            if taken {
-                break;
-            }
-        }
-    };
+    let write_error = |e: io::Error| vec![format!("writing the estimates: {e}")];
     for next in samples {
         let s = match next {
             Ok(s) => s,
@@ -414,29 +384,29 @@ fn replay_fixed_lag<
                     }
                 },
             };
-        waiting.push_back((s.t, taken));
+        waiting.push(s.t, true, taken);
+        // After a problem the rows are not kept: they are still handed on,
+        // so that the waiting ones stay bounded.
+        let live = problems.is_empty();
         for e in handed.drain(..) {
-            hand_on(&mut waiting, Some(e), problems.is_empty());
+            waiting.hand_on(Some(e), &mut |row| if live { rows(row) } else { Ok(()) }).map_err(write_error)?;
         }
         count += 1;
     }
     verdict(problems, count)?;
     smoother.finish(&mut |e| handed.push(e));
-    for e in handed.drain(..) {
-        hand_on(&mut waiting, Some(e), true);
+    for e in handed.drain(..).map(Some).chain([None]) {
+        waiting.hand_on(e, &mut |row| rows(row)).map_err(write_error)?;
     }
-    hand_on(&mut waiting, None, true);
     if smoother.shortened() > 0 {
         warn(format!(
-            "{} rows were estimated with less than the {lag} s lag: the rate exceeded the {} Hz the window is sized for",
+            "{} rows were estimated with less than the {} s lag: the rate exceeded the {} Hz the window is sized for",
             smoother.shortened(),
+            smoother.lag(),
             estimator::MAX_SAMPLE_RATE
         ));
     }
-    match failed {
-        Some(e) => Err(vec![format!("writing the estimates: {e}")]),
-        None => Ok(count),
-    }
+    Ok(count)
 }
 
 /// The end of a replay's reading: the problems found (capped, with a

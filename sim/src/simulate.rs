@@ -399,12 +399,9 @@ pub fn fixed_lag<
     spec: &EstimatorSpec<NV>,
     samples: &[Sample<NQ, NV, NU, NF>],
 ) -> Result<Vec<Option<Estimate<NF>>>, (f64, estimator::Error)> {
-    use estimator::{FixedLag, KalmanSmoother};
+    use estimator::FixedLag;
     let model = model.with_resolution(spec.settings.resolution).map_err(|e| (0.0, e))?;
-    let lag = spec.settings.kalman.lag.unwrap_or(estimator::DEFAULT_LAG);
-    let settings = spec.settings.kalman.settings::<G, NQ, NU, NF>();
-    let mut smoother = <G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag::with_lag(model, settings, lag)
-        .map_err(|e| (0.0, e))?;
+    let mut smoother = spec.settings.fixed_lag(model).map_err(|e| (0.0, e))?;
     let mut out = Vec::with_capacity(samples.len());
     for s in samples {
         let fresh = estimator::Fresh::all(s.acc.is_some());

@@ -107,7 +107,7 @@ impl<
         let mut window = VecDeque::new();
         window.try_reserve_exact(capacity).map_err(|_| Error::TooLarge {
             what: "the fixed-lag smoother's window",
-            bytes: capacity.saturating_mul(core::mem::size_of::<Entry<NQ, NV, NF, NX>>()),
+            bytes: capacity.saturating_mul(<Self as FixedLag<G, NQ, NV, NU, NF>>::BYTES_PER_SAMPLE),
         })?;
         Ok(Self { filter, lag, capacity, window, shortened: 0, divergences: 0 })
     }

@@ -1,8 +1,7 @@
 //! The fixed-lag smoother over a multi-rate log: fed at every instant as
 //! the filter is, each output row handed on once the smoother has made its
 //! estimate, `lag` later, with the channel ages it had at its own time.
-//! The rows waiting are the smoother's window plus the instants it did not
-//! take between them: bounded memory.
+//! The rows wait in [`LaggedRows`], as the CSV replay's do: bounded memory.
 
 use std::collections::VecDeque;
 use std::io;
@@ -11,17 +10,9 @@ use estimator::{Error, FixedLag, GeneratedModel, Smoothed};
 
 use super::stream::{Held, Instants};
 use super::{ages, refused, watch_silence};
+use crate::lagged_rows::LaggedRows;
 use crate::logmap::Channel;
 use crate::replay::Row;
-
-/// An instant waiting for the smoother.
-struct Waiting {
-    t: f64,
-    /// An output row (its ages wait in [`Lagged::ages`]).
-    output: bool,
-    /// The smoother took it: its estimate comes out in turn.
-    taken: bool,
-}
 
 /// The fixed-lag smoother fed at every instant, its rows written in order.
 pub(super) struct Lagged<
@@ -36,7 +27,7 @@ pub(super) struct Lagged<
     channels: Vec<Channel>,
     rows: &'a mut dyn FnMut(&Row<NF>, &[f64]) -> io::Result<()>,
     warn: &'a mut dyn FnMut(String),
-    waiting: VecDeque<Waiting>,
+    waiting: LaggedRows,
     /// The ages of the waiting output rows, `channels.len()` each.
     ages: VecDeque<f64>,
     /// What one update handed on.
@@ -58,7 +49,7 @@ impl<'a, G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, co
             channels,
             rows,
             warn,
-            waiting: VecDeque::new(),
+            waiting: LaggedRows::default(),
             ages: VecDeque::new(),
             handed: Vec::new(),
             extra: Vec::new(),
@@ -66,29 +57,17 @@ impl<'a, G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, co
     }
 
     /// Writes the waiting rows up to the next one taken, that one with
-    /// `smoothed` (every waiting row with `None`, at the end).
+    /// `smoothed` (every waiting row with `None`, at the end), each with
+    /// the ages of its own instant.
     fn hand_on(&mut self, smoothed: Option<Smoothed<NF>>) -> Result<usize, Vec<String>> {
-        let mut written = 0;
-        while let Some(w) = self.waiting.front() {
-            if w.taken && smoothed.is_none() {
-                break;
-            }
-            let w = self.waiting.pop_front().expect("a front");
-            if w.output {
-                let row = match (w.taken, smoothed) {
-                    (true, Some(s)) => Row::of(s.t, s.estimate.as_ref()),
-                    _ => Row::empty(w.t),
-                };
-                self.extra.clear();
-                self.extra.extend(self.ages.drain(..self.channels.len()));
-                (self.rows)(&row, &self.extra).map_err(|e| vec![format!("writing the estimates: {e}")])?;
-                written += 1;
-            }
-            if w.taken {
-                break;
-            }
-        }
-        Ok(written)
+        let (ages, extra, rows, n) = (&mut self.ages, &mut self.extra, &mut self.rows, self.channels.len());
+        self.waiting
+            .hand_on(smoothed, &mut |row| {
+                extra.clear();
+                extra.extend(ages.drain(..n));
+                rows(row, extra)
+            })
+            .map_err(|e| vec![format!("writing the estimates: {e}")])
     }
 
     fn hand_on_all(&mut self) -> Result<usize, Vec<String>> {
@@ -129,7 +108,7 @@ impl<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const 
         }
         held.clear_fresh();
         if output || taken {
-            self.waiting.push_back(Waiting { t, output, taken });
+            self.waiting.push(t, output, taken);
             if output {
                 self.ages.extend(ages(&self.channels, held, t));
             }

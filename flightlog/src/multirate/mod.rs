@@ -32,10 +32,7 @@
 
 use std::io;
 
-use estimator::{
-    AnyEstimator, Error, EstimatorSettings, FixedLag, GeneratedModel, KalmanFilter, KalmanSmoother, Method, Model,
-    Parameters as _,
-};
+use estimator::{AnyEstimator, Error, EstimatorSettings, GeneratedModel, KalmanFilter, Method, Model, Parameters as _};
 
 use crate::logmap::{Channel, CompiledMap, LogIndex};
 use crate::message::Message;
@@ -130,14 +127,7 @@ pub fn replay_stream<
     let mut ws = estimator::Workspace::new();
     held.drift.mass = estimator::compute_mass_matrix(&model, &mut ws, &held.q).map_or(0.0, |m| m[(0, 0)]);
     if method == Method::FixedLag {
-        let lag = settings.kalman.lag.unwrap_or(estimator::DEFAULT_LAG);
-        let smoother =
-            <<G::Kalman as KalmanSmoother<G, NQ, NV, NU, NF>>::FixedLag as FixedLag<G, NQ, NV, NU, NF>>::with_lag(
-                model,
-                settings.kalman.settings::<G, NQ, NU, NF>(),
-                lag,
-            )
-            .map_err(|e| vec![format!("{}: {e}", method.name())])?;
+        let smoother = settings.fixed_lag(model).map_err(|e| vec![format!("{}: {e}", method.name())])?;
         let mut sink = lagged::Lagged::<G, NQ, NV, NU, NF>::new(smoother, channels.into_iter().collect(), rows, warn);
         return stream::run::<G, NQ, NV, NU, NF>(map, index, options, messages, &mut held, &mut sink);
     }
