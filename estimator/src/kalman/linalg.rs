@@ -27,6 +27,32 @@ pub(crate) fn solve_transposed<const N: usize, const K: usize>(l: &SMatrix<f64, 
     }
 }
 
+/// y += a x on slices of one length: the loop the compiler vectorises,
+/// where nalgebra's generic axpy on a view keeps its bounds checks
+/// (y + (-a) x and y - a x round alike, so results are unchanged).
+#[inline(always)]
+pub(crate) fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (y, x) in y.iter_mut().zip(x) {
+        *y += a * x;
+    }
+}
+
+/// Whether every entry is finite. x * 0 is 0 for a finite x and NaN
+/// otherwise; four independent sums let the compiler vectorise what one
+/// running sum (each add waiting for the last) would serialise.
+pub(crate) fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
+    let entries = m.as_slice();
+    let mut lanes = [0.0f64; 4];
+    let mut chunks = entries.chunks_exact(4);
+    for chunk in &mut chunks {
+        for (lane, x) in lanes.iter_mut().zip(chunk) {
+            *lane += x * 0.0;
+        }
+    }
+    let tail: f64 = chunks.remainder().iter().map(|x| x * 0.0).sum();
+    lanes.iter().sum::<f64>() + tail == 0.0
+}
+
 /// LU factorisation with partial pivoting of a small fixed-size matrix.
 /// nalgebra's `LU` needs dimension bounds that const generic code cannot
 /// state (`ToTypenum`), so the 20 lines of Gaussian elimination are here.
@@ -108,16 +134,6 @@ pub(crate) fn mirror_upper<const NX: usize>(p: &mut SMatrix<f64, NX, NX>) {
     }
 }
 
-/// Rows 0..r of columns r.. from the lower part of columns 0..r: the
-/// symmetric completion of a matrix whose first r columns were written whole.
-pub(crate) fn mirror_lower_columns<const NX: usize>(p: &mut SMatrix<f64, NX, NX>, r: usize) {
-    for j in r..NX {
-        for i in 0..r {
-            p[(i, j)] = p[(j, i)];
-        }
-    }
-}
-
 /// Replaces P by (P + P^T) / 2.
 pub(crate) fn symmetrize<const NX: usize>(p: &mut SMatrix<f64, NX, NX>) {
     for i in 0..NX {
@@ -133,6 +149,23 @@ pub(crate) fn symmetrize<const NX: usize>(p: &mut SMatrix<f64, NX, NX>) {
 mod tests {
     use super::*;
     use nalgebra::{Matrix3, Vector3};
+
+    /// The lane-wise finiteness check sees a NaN or an infinity anywhere,
+    /// in the four lanes and in the tail past the last full chunk (19 x 19
+    /// has 361 entries: one in the tail), and passes huge finite values
+    /// (whose products with 0 are 0, not an overflow).
+    #[test]
+    fn all_finite_sees_every_entry() {
+        let finite = SMatrix::<f64, 19, 19>::from_fn(|i, j| if (i + j) % 2 == 0 { f64::MAX } else { -1e-300 });
+        assert!(all_finite(&finite));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for k in 0..361 {
+                let mut m = finite;
+                m.as_mut_slice()[k] = bad;
+                assert!(!all_finite(&m), "{bad} at entry {k}");
+            }
+        }
+    }
 
     #[test]
     fn lu_inverse_inverts_a_matrix_that_needs_pivoting() {

@@ -387,11 +387,11 @@ impl<
             prev.x.s,
         )
         .map_err(|_| Error::FilterDiverged { at: t })?;
-        let phi = process::transition::<NV, NF, NX>(&lin, &prev.x.v, dt, G::QUATERNION.is_some());
+        let transition = process::transition::<NV, NF, NX>(&lin, &prev.x.v, dt, G::QUATERNION.is_some());
         let mut rate = SVector::<f64, NX>::zeros();
         rate.fixed_rows_mut::<NV>(0).copy_from(&prev.x.v);
         rate.fixed_rows_mut::<NV>(Self::IV).copy_from(&lin.vd);
-        let delta = phi * (rate * dt);
+        let delta = transition.phi * (rate * dt);
         // f, s and b are random walks: their prediction is where they were.
         let mut x = Nominal {
             q: crate::manifold::integrate::<G, NQ, NV, NU, NF>(&prev.x.q, &delta.fixed_rows::<NV>(0).into_owned(), 1.0),
@@ -416,7 +416,7 @@ impl<
             for k in 0..NF {
                 q[Self::IF + k] += force_rate * force_rate * dt;
             }
-            process::propagate_covariance::<NV, NX>(&phi, prior, &q, predicted);
+            process::propagate_covariance::<NV, NF, NX>(&transition, prior, &q, predicted);
         };
         propagate(0.0, &mut predicted);
         let dq = crate::manifold::difference::<G, NQ, NV, NU, NF>(&x.q, &q);
@@ -449,7 +449,7 @@ impl<
         } else {
             0
         };
-        recorder.predicted(t, &Prediction { x, phi: &phi, prior: &prev.p, covariance: &predicted, jump })?;
+        recorder.predicted(t, &Prediction { x, phi: &transition.phi, prior: &prev.p, covariance: &predicted, jump })?;
         let prev_streak = prev.streak;
 
         // Update, one channel at a time, with the correction dx accumulated
@@ -487,10 +487,7 @@ impl<
             }
             linalg::symmetrize(&mut predicted);
         }
-        // x * 0 is 0 for a finite x and NaN otherwise: one vectorised sum
-        // checks every entry.
-        let probe: f64 = predicted.iter().map(|x| x * 0.0).sum();
-        if probe != 0.0 || (0..NX).any(|i| predicted[(i, i)] < 0.0) {
+        if !linalg::all_finite(&predicted) || (0..NX).any(|i| predicted[(i, i)] < 0.0) {
             return Err(Error::FilterDiverged { at: t });
         }
 

@@ -5,7 +5,7 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::linalg::{mirror_lower_columns, solve_transposed, Lu};
+use super::linalg::{axpy, solve_transposed, Lu};
 use super::settings::KalmanSettings;
 use super::state::Layout;
 use crate::spec::FunctionId;
@@ -109,6 +109,19 @@ pub(crate) fn linearize<
     })
 }
 
+/// The transition of one interval: Phi, and what its q rows are made of
+/// (the covariance's propagation uses that structure instead of
+/// multiplying them out).
+pub(crate) struct Transition<const NX: usize> {
+    /// Phi, whole (the smoother's gain needs it).
+    pub(crate) phi: SMatrix<f64, NX, NX>,
+    /// The interval [s].
+    dt: f64,
+    /// A^-1's attitude block on a spatial base (rows 3..6 of q), the
+    /// identity elsewhere.
+    a3_inv: Option<Matrix3<f64>>,
+}
+
 /// The linearly implicit Euler step's transition matrix Phi = (I - dt F)^-1,
 /// formed by block elimination: F = [[Fqq, I, 0], [F_vq, F_vv, F_v(f, s)],
 /// [0, 0, 0]] with Fqq = -[w]x on a spatial attitude (zero elsewhere), so
@@ -120,14 +133,14 @@ pub(crate) fn linearize<
 /// Phi_qq = A^-1 + dt A^-1 Phi_vq   Phi_qv = dt A^-1 W   Phi_q(f,s) = dt A^-1 Phi_v(f,s)
 /// ```
 ///
-/// and identity on f, s and b. Explicit, so that P- = Phi P Phi^T is two
-/// matrix products (nalgebra's, far faster than column-by-column solves).
+/// and identity on f, s and b: the q rows are A^-1 (E_q + dt Phi_v), E_q
+/// the rows of the identity that pick q.
 pub(crate) fn transition<const NV: usize, const NF: usize, const NX: usize>(
     lin: &Linearization<NV, NF>,
     v: &SVector<f64, NV>,
     dt: f64,
     spatial: bool,
-) -> SMatrix<f64, NX, NX> {
+) -> Transition<NX> {
     // A^-1 is the identity but for a spatial base's attitude block: apply
     // that 3 x 3 block alone instead of NV x NV products.
     let a3_inv = if spatial {
@@ -166,48 +179,92 @@ pub(crate) fn transition<const NV: usize, const NF: usize, const NX: usize>(
     phi.fixed_view_mut::<NV, NV>(iv, iv).copy_from(&w);
     phi.fixed_view_mut::<NV, NF>(iv, i_f).copy_from(&phi_vf);
     phi.fixed_view_mut::<NV, 1>(iv, is).copy_from(&phi_vs);
-    phi
+    Transition { phi, dt, a3_inv }
 }
 
-/// P- = Phi (P + Q) Phi^T (Q the diagonal process noise over the interval)
-/// with Phi's rows for f, s and b the identity's: only
-/// the q and v rows (NV each, fixed sizes) are multiplied, 36 % of the
-/// work of two full products for spatial4; P- is symmetric by construction.
-pub(crate) fn propagate_covariance<const NV: usize, const NX: usize>(
-    phi: &SMatrix<f64, NX, NX>,
+/// P- = Phi (P + Q) Phi^T (Q the diagonal process noise over the
+/// interval), from Phi's structure: its rows for f, s and b are the
+/// identity's, its v rows Phi_v have zero columns for b, and its q rows
+/// are A^-1 (E_q + dt Phi_v). With P~ = P + Q, Y = Phi_v P~ and
+/// X = A^-1 (P~_q + dt Y) (the q rows of Phi P~):
+///
+/// ```text
+/// P-_vv = Y Phi_v^T   P-_vq = Phi_v X^T   P-_qq = (A^-1 (X_q^T + dt P-_vq))^T
+/// P-_rest,v = Y_rest^T   P-_rest,q = X_rest^T   P-_rest,rest = P~_rest,rest
+/// ```
+///
+/// (X_q: X's q columns; rest: f, s, b): two NV-row products instead of the
+/// four of Phi_q and Phi_v by their transposes, half the multiplications.
+/// Every inner loop runs down a contiguous column.
+pub(crate) fn propagate_covariance<const NV: usize, const NF: usize, const NX: usize>(
+    transition: &Transition<NX>,
     p: &SMatrix<f64, NX, NX>,
     noise: &SVector<f64, NX>,
     out: &mut SMatrix<f64, NX, NX>,
 ) {
-    // In the transposed forms, every inner loop runs down a column of
-    // length NX (vectorised), none along the short NV side.
-    let phi_q_t: SMatrix<f64, NX, NV> = phi.fixed_view::<NV, NX>(0, 0).transpose();
-    let phi_v_t: SMatrix<f64, NX, NV> = phi.fixed_view::<NV, NX>(NV, 0).transpose();
-    // (P + Q) Phi_x^T with Q diagonal: P's product plus Q_kk on row k.
-    let mut t_q: SMatrix<f64, NX, NV> = p * phi_q_t;
-    let mut t_v: SMatrix<f64, NX, NV> = p * phi_v_t;
-    for i in 0..NV {
-        for k in 0..NX {
-            t_q[(k, i)] += noise[k] * phi_q_t[(k, i)];
-            t_v[(k, i)] += noise[k] * phi_v_t[(k, i)];
+    let (dt, r) = (transition.dt, 2 * NV);
+    // Phi_v's columns that can be non-zero: q, v, f and s.
+    let k = Layout::<NV, NF>::B;
+    let mut phi_v = SMatrix::<f64, NV, NX>::zeros();
+    for (target, source) in phi_v.data.0[..k].iter_mut().zip(&transition.phi.data.0) {
+        target.copy_from_slice(&source[NV..r]);
+    }
+    // Y^T = P~ Phi_v^T and X^T, column by column (P~ symmetric).
+    let mut yt = SMatrix::<f64, NX, NV>::zeros();
+    let mut xt = SMatrix::<f64, NX, NV>::zeros();
+    // (Fixed-size column arrays: the compiler unrolls each axpy.)
+    let columns = &p.data.0;
+    for (i, (y, x)) in yt.data.0.iter_mut().zip(xt.data.0.iter_mut()).enumerate() {
+        for (l, column) in columns[..k].iter().enumerate() {
+            axpy(y, phi_v[(i, l)], column);
+            y[l] += noise[l] * phi_v[(i, l)];
+        }
+        *x = columns[i];
+        axpy(x, dt, y);
+        x[i] += noise[i];
+    }
+    if let Some(a) = transition.a3_inv {
+        let columns = xt.fixed_columns::<3>(3) * a.transpose();
+        xt.fixed_columns_mut::<3>(3).copy_from(&columns);
+    }
+    // Phi_v Y^T and Phi_v X^T: axpys down Phi_v's columns.
+    let (mut p_vv, mut p_vq) = (SMatrix::<f64, NV, NV>::zeros(), SMatrix::<f64, NV, NV>::zeros());
+    for (b, (vv, vq)) in p_vv.data.0.iter_mut().zip(p_vq.data.0.iter_mut()).enumerate() {
+        for (l, column) in phi_v.data.0[..k].iter().enumerate() {
+            axpy(vv, yt[(l, b)], column);
+            axpy(vq, xt[(l, b)], column);
         }
     }
-    let p_qq: SMatrix<f64, NV, NV> = t_q.tr_mul(&phi_q_t);
-    let p_qv: SMatrix<f64, NV, NV> = t_q.tr_mul(&phi_v_t);
-    let p_vv: SMatrix<f64, NV, NV> = t_v.tr_mul(&phi_v_t);
-    // The f, s, b block is P + Q there; their coupling to q and v is (P + Q) Phi_x^T.
-    out.copy_from(p);
-    for k in (2 * NV)..NX {
-        out[(k, k)] += noise[k];
+    let mut z: SMatrix<f64, NV, NV> = xt.fixed_rows::<NV>(0) + p_vq * dt;
+    if let Some(a) = transition.a3_inv {
+        let rows = a * z.fixed_rows::<3>(3);
+        z.fixed_rows_mut::<3>(3).copy_from(&rows);
     }
-    out.fixed_view_mut::<NX, NV>(0, 0).copy_from(&t_q);
-    out.fixed_view_mut::<NX, NV>(0, NV).copy_from(&t_v);
-    out.fixed_view_mut::<NV, NV>(0, 0).copy_from(&p_qq);
-    out.fixed_view_mut::<NV, NV>(0, NV).copy_from(&p_qv);
-    out.fixed_view_mut::<NV, NV>(NV, 0).copy_from(&p_qv.transpose());
-    out.fixed_view_mut::<NV, NV>(NV, NV).copy_from(&p_vv);
-    // The f, s, b rows of Phi_x P, written as columns above.
-    mirror_lower_columns(out, 2 * NV);
+    // Column by column, each a contiguous array: the q and v columns
+    // whole, then the rest's from P~ with the upper rows mirrored.
+    let rows = out.data.0.iter_mut();
+    for (c, column) in rows.enumerate() {
+        if c < NV {
+            for i in 0..NV {
+                column[i] = z[(c, i)];
+            }
+            column[NV..r].copy_from_slice(&p_vq.data.0[c]);
+            column[r..].copy_from_slice(&xt.data.0[c][r..]);
+        } else if c < r {
+            for i in 0..NV {
+                column[i] = p_vq[(c - NV, i)];
+            }
+            column[NV..r].copy_from_slice(&p_vv.data.0[c - NV]);
+            column[r..].copy_from_slice(&yt.data.0[c - NV][r..]);
+        } else {
+            for i in 0..NV {
+                column[i] = xt[(c, i)];
+                column[NV + i] = yt[(c, i)];
+            }
+            column[r..].copy_from_slice(&p.data.0[c][r..]);
+            column[c] += noise[c];
+        }
+    }
 }
 
 /// Diagonal of the continuous process noise (per second). A servo's speed
@@ -250,4 +307,47 @@ pub(crate) fn servo_noise<const NV: usize, const NF: usize>(
         e += g * g.transpose() * (s.acceleration_noise[i] * s.acceleration_noise[i] * dt);
     }
     e
+}
+
+#[cfg(test)]
+mod tests {
+    //! The structured propagation against the product it stands for: a
+    //! wrong block (the attitude's A^-1 on the wrong side, a transposed
+    //! coupling, the noise on the wrong rows) shows as a difference from
+    //! Phi (P + Q) Phi^T formed densely.
+    use super::*;
+
+    fn check<const NV: usize, const NF: usize, const NX: usize>(spatial: bool) {
+        let mut seed = 7u64;
+        let mut uniform = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let lin = Linearization::<NV, NF> {
+            vd: SVector::zeros(),
+            f_vq: SMatrix::from_fn(|_, _| 50.0 * uniform()),
+            f_vv: SMatrix::from_fn(|_, _| 200.0 * uniform()),
+            f_vf: SMatrix::from_fn(|_, _| 10.0 * uniform()),
+            f_vs: SVector::from_fn(|_, _| 5.0 * uniform()),
+            j_ee: SMatrix::zeros(),
+            servo_directions: SMatrix::zeros(),
+        };
+        let v = SVector::<f64, NV>::from_fn(|_, _| 3.0 * uniform());
+        let transition = transition::<NV, NF, NX>(&lin, &v, 1e-3, spatial);
+        let root = SMatrix::<f64, NX, NX>::from_fn(|_, _| uniform());
+        let p = root * root.transpose();
+        let noise = SVector::<f64, NX>::from_fn(|i, _| if i >= NV { uniform().abs() } else { 0.0 });
+        let mut out = SMatrix::<f64, NX, NX>::zeros();
+        propagate_covariance::<NV, NF, NX>(&transition, &p, &noise, &mut out);
+        let dense = transition.phi * (p + SMatrix::from_diagonal(&noise)) * transition.phi.transpose();
+        let error = (out - dense).abs().max() / dense.abs().max();
+        assert!(error < 1e-14, "relative error {error:e}");
+        assert!((out - out.transpose()).abs().max() <= 1e-15 * dense.abs().max());
+    }
+
+    #[test]
+    fn the_structured_propagation_is_phi_p_phi_transposed() {
+        check::<5, 2, 15>(false);
+        check::<8, 3, 23>(true);
+    }
 }

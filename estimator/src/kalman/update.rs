@@ -25,9 +25,8 @@ pub(crate) fn unit_update<const NX: usize>(
     *dx += c * (innovation / s);
     // P - c c^T / s: the Joseph form for H = e_i and the optimal gain; the
     // upper triangle only (mirrored later).
-    for j in 0..NX {
-        let cj = c[j] / s;
-        p.column_mut(j).rows_mut(0, j + 1).axpy(-cj, &c.rows(0, j + 1), 1.0);
+    for (j, column) in p.as_mut_slice().chunks_exact_mut(NX).enumerate() {
+        crate::kalman::linalg::axpy(&mut column[..=j], -(c[j] / s), &c.as_slice()[..=j]);
     }
     innovation * innovation / s
 }
