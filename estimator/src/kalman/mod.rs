@@ -126,8 +126,8 @@ pub struct KalmanEstimator<
 pub(crate) struct Prediction<'a, const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
     /// The predicted nominal state at the sample.
     pub(crate) x: Nominal<NQ, NV, NF>,
-    /// The transition matrix of the interval.
-    pub(crate) phi: &'a SMatrix<f64, NX, NX>,
+    /// The transition of the interval.
+    pub(crate) transition: &'a process::Transition<NX>,
     /// The covariance after the previous sample's update (P+).
     pub(crate) prior: &'a SMatrix<f64, NX, NX>,
     /// The predicted covariance (P-).
@@ -449,7 +449,8 @@ impl<
         } else {
             0
         };
-        recorder.predicted(t, &Prediction { x, phi: &transition.phi, prior: &prev.p, covariance: &predicted, jump })?;
+        recorder
+            .predicted(t, &Prediction { x, transition: &transition, prior: &prev.p, covariance: &predicted, jump })?;
         let prev_streak = prev.streak;
 
         // Update, one channel at a time, with the correction dx accumulated

@@ -122,6 +122,73 @@ pub(crate) struct Transition<const NX: usize> {
     a3_inv: Option<Matrix3<f64>>,
 }
 
+/// The q and v rows of Phi applied to a symmetric P~: X^T = P~ Phi_q^T and
+/// Y^T = P~ Phi_v^T, with Phi_v's columns that can be non-zero (q, v, f, s).
+struct Halves<const NV: usize, const NX: usize> {
+    phi_v: SMatrix<f64, NV, NX>,
+    xt: SMatrix<f64, NX, NV>,
+    yt: SMatrix<f64, NX, NV>,
+}
+
+impl<const NX: usize> Transition<NX> {
+    /// [`Halves`] of P~ = P + Q (Q diagonal; none: P~ = P), from Phi's
+    /// structure: Y^T's columns are sums of P's over Phi_v's non-zero
+    /// columns, X^T = (P~_q + dt Y^T) A^-T.
+    fn halves<const NV: usize, const NF: usize>(
+        &self,
+        p: &SMatrix<f64, NX, NX>,
+        noise: Option<&SVector<f64, NX>>,
+    ) -> Halves<NV, NX> {
+        let k = Layout::<NV, NF>::B;
+        let mut phi_v = SMatrix::<f64, NV, NX>::zeros();
+        for (target, source) in phi_v.data.0[..k].iter_mut().zip(&self.phi.data.0) {
+            target.copy_from_slice(&source[NV..2 * NV]);
+        }
+        let mut yt = SMatrix::<f64, NX, NV>::zeros();
+        let mut xt = SMatrix::<f64, NX, NV>::zeros();
+        // Fixed-size column arrays, so each axpy unrolls and vectorises;
+        // the target changes at every axpy (a target held across the
+        // inner loop is kept in scalar registers, and spilled).
+        let columns = &p.data.0;
+        for (l, column) in columns[..k].iter().enumerate() {
+            for (i, y) in yt.data.0.iter_mut().enumerate() {
+                axpy(y, phi_v[(i, l)], column);
+                if let Some(noise) = noise {
+                    y[l] += noise[l] * phi_v[(i, l)];
+                }
+            }
+        }
+        for (i, (y, x)) in yt.data.0.iter().zip(xt.data.0.iter_mut()).enumerate() {
+            *x = columns[i];
+            axpy(x, self.dt, y);
+            if let Some(noise) = noise {
+                x[i] += noise[i];
+            }
+        }
+        if let Some(a) = self.a3_inv {
+            let columns = xt.fixed_columns::<3>(3) * a.transpose();
+            xt.fixed_columns_mut::<3>(3).copy_from(&columns);
+        }
+        Halves { phi_v, xt, yt }
+    }
+
+    /// P Phi^T for a symmetric P (the smoother's gain is its transposed
+    /// solve), from [`Transition::halves`]: its columns are X^T's, Y^T's,
+    /// then P's own (Phi is the identity on f, s and b). A third of the
+    /// multiplications of the dense product on spatial4.
+    pub(crate) fn p_phi_transposed<const NV: usize, const NF: usize>(
+        &self,
+        p: &SMatrix<f64, NX, NX>,
+    ) -> SMatrix<f64, NX, NX> {
+        let Halves { xt, yt, .. } = self.halves::<NV, NF>(p, None);
+        let mut out = *p;
+        for (c, column) in out.data.0.iter_mut().take(2 * NV).enumerate() {
+            *column = if c < NV { xt.data.0[c] } else { yt.data.0[c - NV] };
+        }
+        out
+    }
+}
+
 /// The linearly implicit Euler step's transition matrix Phi = (I - dt F)^-1,
 /// formed by block elimination: F = [[Fqq, I, 0], [F_vq, F_vv, F_v(f, s)],
 /// [0, 0, 0]] with Fqq = -[w]x on a spatial attitude (zero elsewhere), so
@@ -203,30 +270,8 @@ pub(crate) fn propagate_covariance<const NV: usize, const NF: usize, const NX: u
     out: &mut SMatrix<f64, NX, NX>,
 ) {
     let (dt, r) = (transition.dt, 2 * NV);
-    // Phi_v's columns that can be non-zero: q, v, f and s.
     let k = Layout::<NV, NF>::B;
-    let mut phi_v = SMatrix::<f64, NV, NX>::zeros();
-    for (target, source) in phi_v.data.0[..k].iter_mut().zip(&transition.phi.data.0) {
-        target.copy_from_slice(&source[NV..r]);
-    }
-    // Y^T = P~ Phi_v^T and X^T, column by column (P~ symmetric).
-    let mut yt = SMatrix::<f64, NX, NV>::zeros();
-    let mut xt = SMatrix::<f64, NX, NV>::zeros();
-    // (Fixed-size column arrays: the compiler unrolls each axpy.)
-    let columns = &p.data.0;
-    for (i, (y, x)) in yt.data.0.iter_mut().zip(xt.data.0.iter_mut()).enumerate() {
-        for (l, column) in columns[..k].iter().enumerate() {
-            axpy(y, phi_v[(i, l)], column);
-            y[l] += noise[l] * phi_v[(i, l)];
-        }
-        *x = columns[i];
-        axpy(x, dt, y);
-        x[i] += noise[i];
-    }
-    if let Some(a) = transition.a3_inv {
-        let columns = xt.fixed_columns::<3>(3) * a.transpose();
-        xt.fixed_columns_mut::<3>(3).copy_from(&columns);
-    }
+    let Halves { phi_v, xt, yt } = transition.halves::<NV, NF>(p, Some(noise));
     // Phi_v Y^T and Phi_v X^T: axpys down Phi_v's columns.
     let (mut p_vv, mut p_vq) = (SMatrix::<f64, NV, NV>::zeros(), SMatrix::<f64, NV, NV>::zeros());
     for (b, (vv, vq)) in p_vv.data.0.iter_mut().zip(p_vq.data.0.iter_mut()).enumerate() {
@@ -311,10 +356,11 @@ pub(crate) fn servo_noise<const NV: usize, const NF: usize>(
 
 #[cfg(test)]
 mod tests {
-    //! The structured propagation against the product it stands for: a
-    //! wrong block (the attitude's A^-1 on the wrong side, a transposed
-    //! coupling, the noise on the wrong rows) shows as a difference from
-    //! Phi (P + Q) Phi^T formed densely.
+    //! The structured propagation and the smoother's P Phi^T against the
+    //! products they stand for: a wrong block (the attitude's A^-1 on the
+    //! wrong side, a transposed coupling, the noise on the wrong rows, a
+    //! column of Phi_v left out) shows as a difference from Phi (P + Q)
+    //! Phi^T and P Phi^T formed densely.
     use super::*;
 
     fn check<const NV: usize, const NF: usize, const NX: usize>(spatial: bool) {
@@ -343,6 +389,10 @@ mod tests {
         let error = (out - dense).abs().max() / dense.abs().max();
         assert!(error < 1e-14, "relative error {error:e}");
         assert!((out - out.transpose()).abs().max() <= 1e-15 * dense.abs().max());
+        // The smoother's P Phi^T, from the same structure.
+        let dense = p * transition.phi.transpose();
+        let error = (transition.p_phi_transposed::<NV, NF>(&p) - dense).abs().max() / dense.abs().max();
+        assert!(error < 1e-14, "P Phi^T: relative error {error:e}");
     }
 
     #[test]

@@ -108,7 +108,11 @@ impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Step<NQ
             return *filtered;
         }
         let d: SVector<f64, NX> = next.minus::<G, NU, NX>(&self.predicted);
-        filtered.plus::<G, NU, NX>(&(self.gain * d))
+        // Into a vector of its own: `self.gain * d` would copy the gain (9.8
+        // kB for spatial4) at every backward step.
+        let mut correction = SVector::<f64, NX>::zeros();
+        self.gain.mul_to(&d, &mut correction);
+        filtered.plus::<G, NU, NX>(&correction)
     }
 }
 
@@ -123,7 +127,7 @@ impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Recorde
     fn predicted(&mut self, t: f64, prediction: &Prediction<'_, NQ, NV, NF, NX>) -> Result<(), Error> {
         // C^T = (P-)^-1 (Phi P+), so C is the transposed solve of
         // (Phi P+)^T = P+ Phi^T.
-        let mut gain = prediction.prior * prediction.phi.transpose();
+        let mut gain = prediction.transition.p_phi_transposed::<NV, NF>(prediction.prior);
         // States held fixed (the thrust scale when not estimated, the bias
         // without an accelerometer) have zero variance: their rows of the
         // gain are zero, so solve with a unit there.
