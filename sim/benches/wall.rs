@@ -1,18 +1,20 @@
 //! Real-time factor of the wall studies: 10 s of simulated time at 1 kHz
-//! with every estimator attached and the log kept in memory (CSV into a
+//! with the estimators attached and the log kept in memory (CSV into a
 //! buffer), figures excluded. `cargo bench -p sim --bench wall` runs, in
-//! one process and interleaved (so machine load hits both alike), the
-//! default integrator (Rosenbrock-W) and the reference it replaced
-//! (Dormand-Prince 5(4)) on planar4's `wall` and spatial4's `wall3d`, and
-//! prints medians, the real-time factors and their ratio, with the
-//! simulation alone and with the CSV log. Each runs twice: with all eight
-//! estimators, and with the six closed-form ones (the Kalman filter and
-//! its smoother left out), so the filter's own cost is a difference of
-//! two rows of the same run.
+//! one process and interleaved (so machine load hits all alike), the
+//! default integrator (Rosenbrock-W) with the estimators in parallel
+//! (rayon's pool, this machine's cores), the same on one thread, and the
+//! reference integrator it replaced (Dormand-Prince 5(4)), on planar4's
+//! `wall` and spatial4's `wall3d`, and prints medians, the real-time
+//! factors and their ratios, with the simulation alone and with the CSV
+//! log. Each runs three times: with all nine estimators, with the eight
+//! that run on board (the offline smoother left out: the six closed-form
+//! ones, the Kalman filter and the fixed-lag smoother), and with the six
+//! closed-form ones, so a method's cost is a difference of two rows of
+//! the same run.
 //!
 //! A harness, not criterion: one spatial reference run takes over a
-//! second, and what matters is the ratio of two integrators run side by
-//! side.
+//! second, and what matters is the ratio of variants run side by side.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -62,29 +64,31 @@ fn bench<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, co
     let source = Source::load(name).unwrap();
     let sc = scenario::check::<G, NQ, NV, NU, NF>(&source, source.parse().unwrap(), &Default::default()).unwrap();
     let every = EstimatorSpec::all(sc.estimators);
+    let on_board: Vec<_> = every.iter().copied().filter(|e| e.method != estimator::Method::Smoother).collect();
     let closed_form: Vec<_> = every.iter().copied().filter(|e| !e.method.is_kalman()).collect();
-    for (set, estimators) in [("8", &every), ("6", &closed_form)] {
-        let (mut fast, mut reference) = (Timings::default(), Timings::default());
+    let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a one-thread pool");
+    for estimators in [&every, &on_board, &closed_form] {
+        let (mut fast, mut serial, mut reference) = (Timings::default(), Timings::default(), Timings::default());
         for _ in 0..rounds {
             time_once(&sc, Settings::SIMULATION, estimators, &mut fast);
+            one_thread.install(|| time_once(&sc, Settings::SIMULATION, estimators, &mut serial));
             time_once(&sc, Settings::REFERENCE, estimators, &mut reference);
         }
-        rows::<G, NQ, NV, NU, NF>(name, set, sc.duration, &mut fast, &mut reference);
+        rows::<G, NQ, NV, NU, NF>(name, estimators.len(), sc.duration, [&mut fast, &mut serial, &mut reference]);
     }
 }
 
-/// The two integrators' rows and their ratio.
+/// The variants' rows and the default's speed-up over the other two.
 fn rows<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     name: &str,
-    set: &str,
+    set: usize,
     duration: f64,
-    fast: &mut Timings,
-    reference: &mut Timings,
+    [fast, serial, reference]: [&mut Timings; 3],
 ) {
     let row = |label: &str, t: &mut Timings| {
         let (s, l) = (median(&mut t.simulate), median(&mut t.with_log));
         println!(
-            "{name:<7} {:<9} {set:>4} {label:<22} {:>7} {:>9.1} {:>7.0}x {:>9.1} {:>7.0}x",
+            "{name:<7} {:<9} {set:>4} {label:<26} {:>7} {:>9.1} {:>7.0}x {:>9.1} {:>7.0}x",
             G::NAME,
             t.steps,
             s * 1e3,
@@ -95,24 +99,29 @@ fn rows<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, con
         (s, l)
     };
     let (fs, fl) = row("Rosenbrock-W (default)", fast);
+    let (ss, sl) = row("Rosenbrock-W, one thread", serial);
     let (rs, rl) = row("Dormand-Prince 5(4)", reference);
-    println!(
-        "{name:<7} {:<9} {set:>4} {:<22} {:>7} {:>9} {:>7.1}x {:>9} {:>7.1}x",
-        G::NAME,
-        "speed-up",
-        "",
-        "",
-        rs / fs,
-        "",
-        rl / fl
-    );
+    for (label, s, l) in [("speed-up over one thread", ss, sl), ("speed-up over DP 5(4)", rs, rl)] {
+        println!(
+            "{name:<7} {:<9} {set:>4} {label:<26} {:>7} {:>9} {:>7.2}x {:>9} {:>7.2}x",
+            G::NAME,
+            "",
+            "",
+            s / fs,
+            "",
+            l / fl
+        );
+    }
 }
 
 fn main() {
     // `cargo bench` passes --bench; a filter argument is ignored.
-    println!("median of interleaved runs; {} s simulated, 1 kHz log, 8 estimators or the 6 closed-form ones", 10);
     println!(
-        "{:<7} {:<9} {:>4} {:<22} {:>7} {:>9} {:>8} {:>9} {:>8}",
+        "median of interleaved runs; {} s simulated, 1 kHz log; est: 9 (all), 8 (on board) or 6 (closed-form)",
+        10
+    );
+    println!(
+        "{:<7} {:<9} {:>4} {:<26} {:>7} {:>9} {:>8} {:>9} {:>8}",
         "scenario", "model", "est", "integrator", "steps", "sim ms", "x real", "+CSV ms", "x real"
     );
     bench::<Planar4, 7, 7, 4, 2>("wall", 11);

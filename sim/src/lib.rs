@@ -7,11 +7,13 @@
 //! Folders show the parts: `plant/` (the ODE and the contact law),
 //! `control/` (the planar and spatial cascades, allocation, LQR),
 //! `integrate/` (Rosenbrock-W and the Runge-Kutta reference), `scenario/`
-//! (the file, its check). `simulate` runs them together; `log` and
-//! `summary` report a run.
+//! (the file, its check). `simulate` flies them together and records each
+//! control instant (`sample`); `columns` runs the estimators over the
+//! records, in parallel; `log` and `summary` report a run.
 
 #![deny(missing_docs)]
 
+pub mod columns;
 pub mod control;
 pub mod estimators;
 pub mod export;
@@ -19,6 +21,7 @@ pub mod integrate;
 pub mod log;
 pub mod params;
 pub mod plant;
+pub mod sample;
 pub mod scenario;
 pub mod simulate;
 pub mod summary;

@@ -1,54 +1,24 @@
 //! One simulation run: the controller at its own rate with zero-order
 //! hold, the plant integrated between control instants (restarting at each
-//! and at every contact event), and every estimator fed what a flight
+//! and at every contact event), recording at each instant what a flight
 //! controller would see: the sensed state (with the scenario's noise) and
-//! the commanded input.
+//! the commanded input. Every estimator is then fed those records
+//! ([`crate::columns`], in parallel).
 
 use std::time::{Duration, Instant};
 
 use estimator::nalgebra::SVector;
-use estimator::{Estimate, ForceEstimator, GeneratedModel, InputKind, Method, Parameters};
+use estimator::{Estimate, GeneratedModel, InputKind, Method, Parameters};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::columns::{self, Columns, Failure, Job};
 use crate::control::{Controller, ControllerError};
 use crate::estimators::EstimatorSpec;
 use crate::integrate::{IntegrationError, Integrator, Settings, Stats};
 use crate::plant::{InputHold, Plant, PlantState};
+pub use crate::sample::Sample;
 use crate::scenario::Scenario;
-
-/// Everything known at one control instant t_k.
-#[derive(Clone, Copy, Debug)]
-pub struct Sample<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
-    /// Time [s].
-    pub t: f64,
-    /// The simulated truth.
-    pub q: SVector<f64, NQ>,
-    /// True speeds.
-    pub v: SVector<f64, NV>,
-    /// What the sensors report: truth plus the scenario's noise (the
-    /// configuration's on the manifold: q (+) noise).
-    pub q_measured: SVector<f64, NQ>,
-    /// Measured speeds.
-    pub v_measured: SVector<f64, NV>,
-    /// Input commanded at t_k and held until t_{k+1}.
-    pub u_commanded: SVector<f64, NU>,
-    /// Input the rotors actually produce at t_k (differs under rotor lag and
-    /// a thrust model error).
-    pub u_actual: SVector<f64, NU>,
-    /// True contact force on the end effector at t_k [N].
-    pub force: SVector<f64, NF>,
-    /// End-effector position [m].
-    pub ee_position: SVector<f64, NF>,
-    /// End-effector velocity [m/s].
-    pub ee_velocity: SVector<f64, NF>,
-    /// Deepest penetration over all walls [m] (negative: distance to the nearest); NaN without walls.
-    pub penetration: f64,
-    /// The accelerometer's reading at t_k (specific force at the base's
-    /// centre of mass, body frame, with the scenario's bias and noise)
-    /// [m/s^2]; None without an accelerometer.
-    pub acc: Option<SVector<f64, NF>>,
-}
 
 /// A finished run.
 pub struct Run<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
@@ -218,26 +188,24 @@ pub fn simulate_with<
             samples_needed as f64 * smoother as f64 / 1e9
         ));
     }
-    // Sample by sample; the smoother runs over the whole log at the end.
-    // A method the model cannot support (the arm-only estimate of a rigid
-    // tool) is skipped with a note, its columns NaN.
-    let mut unavailable = vec![false; specs.len()];
-    let mut estimators = specs
+    // The estimators are built before the flight, so a bad setting stops
+    // the run at once; they run after it (`columns`). A method the model
+    // cannot support (the arm-only estimate of a rigid tool) is skipped
+    // with a note, its columns NaN.
+    let jobs = specs
         .iter()
-        .zip(&mut unavailable)
-        .map(|(s, unavailable)| {
-            if !s.method.is_causal() {
-                return Ok(None);
-            }
-            match s.build(model) {
-                Ok(e) => Ok(Some(e)),
+        .map(|s| match s.method {
+            Method::Smoother if smooth_fits => Ok(Job::Smoother),
+            Method::Smoother => Ok(Job::Skipped),
+            Method::FixedLag => Ok(Job::FixedLag),
+            _ => match s.build(model) {
+                Ok(e) => Ok(Job::Causal(Box::new(e))),
                 Err(error @ estimator::Error::MethodUnavailable { .. }) => {
                     notes.push(format!("{error}: skipped (its columns are NaN)"));
-                    *unavailable = true;
-                    Ok(None)
+                    Ok(Job::Skipped)
                 }
                 Err(error) => Err(SimError::Estimator { method: s.method.name(), t: 0.0, error }),
-            }
+            },
         })
         .collect::<Result<Vec<_>, _>>()?;
     let mut rng = rand::rngs::StdRng::seed_from_u64(scenario.seed);
@@ -260,8 +228,6 @@ pub fn simulate_with<
 
     let dt = 1.0 / scenario.control_rate;
     let mut samples = Vec::with_capacity(steps + 1);
-    let mut estimates = vec![Vec::with_capacity(steps + 1); specs.len()];
-    let mut resets = vec![0usize; specs.len()];
     let mut y = PlantState::new(scenario.q0, scenario.v0);
     plant.start(0.0, &y).map_err(SimError::Model)?;
     let mut u_lagged = None;
@@ -288,21 +254,6 @@ pub fn simulate_with<
             }
             None => None,
         };
-        for (((est, spec), column), resets) in estimators.iter_mut().zip(specs).zip(&mut estimates).zip(&mut resets) {
-            let Some(est) = est else { continue };
-            match est.update_with_accelerometer(t, &q_measured, &v_measured, &u_commanded, acc.as_ref()) {
-                Ok(e) => column.push(e.copied()),
-                // What a flight stack does with a diverged filter: reset it
-                // and go on (the sample has no estimate; the next one
-                // initialises it).
-                Err(estimator::Error::FilterDiverged { .. }) => {
-                    est.reset();
-                    *resets += 1;
-                    column.push(None);
-                }
-                Err(error) => return Err(SimError::Estimator { method: spec.method.name(), t, error }),
-            }
-        }
         let penetration = scenario.walls.iter().map(|w| w.penetration(&ee.position)).fold(f64::NAN, f64::max);
         samples.push(Sample {
             t,
@@ -326,23 +277,8 @@ pub fn simulate_with<
         u_lagged = Some(plant.input.at(t_next));
         progress(t_next);
     }
-    for ((spec, column), &unavailable) in specs.iter().zip(&mut estimates).zip(&unavailable) {
-        if unavailable || (spec.method == Method::Smoother && !smooth_fits) {
-            *column = vec![None; samples.len()];
-        } else if spec.method == Method::Smoother {
-            *column = smooth(model, spec, &samples).map_err(|e| SimError::Estimator {
-                method: spec.method.name(),
-                t: samples.get(e.sample).map_or(0.0, |s| s.t),
-                error: e.error,
-            })?;
-        } else if spec.method == Method::FixedLag {
-            *column = fixed_lag(model, spec, &samples).map_err(|(t, error)| SimError::Estimator {
-                method: spec.method.name(),
-                t,
-                error,
-            })?;
-        }
-    }
+    let Columns { columns: estimates, resets } = columns::run(model, specs, jobs, &samples)
+        .map_err(|Failure { method, t, error }| SimError::Estimator { method, t, error })?;
     Ok(Run {
         samples,
         estimators: specs.to_vec(),
@@ -384,56 +320,3 @@ pub fn memory_plan<
 /// The accelerometer noise the filter assumes at least [m/s^2]: an ideal
 /// (noise-free) simulated accelerometer still has the integration's error.
 const MIN_ACCELEROMETER_SIGMA: f64 = 1e-4;
-
-/// The fixed-lag smoother's estimates over a run's measured samples, fed
-/// one at a time as on board and aligned with them; an error names the
-/// time of the sample it refused.
-pub fn fixed_lag<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    model: estimator::Model<G, NQ, NV, NU, NF>,
-    spec: &EstimatorSpec<NV>,
-    samples: &[Sample<NQ, NV, NU, NF>],
-) -> Result<Vec<Option<Estimate<NF>>>, (f64, estimator::Error)> {
-    use estimator::FixedLag;
-    let model = model.with_resolution(spec.settings.resolution).map_err(|e| (0.0, e))?;
-    let mut smoother = spec.settings.fixed_lag(model).map_err(|e| (0.0, e))?;
-    let mut out = Vec::with_capacity(samples.len());
-    for s in samples {
-        let fresh = estimator::Fresh::all(s.acc.is_some());
-        match smoother.update_fresh(
-            s.t,
-            &s.q_measured,
-            &s.v_measured,
-            &s.u_commanded,
-            s.acc.as_ref(),
-            &fresh,
-            &mut |e| out.push(e.estimate),
-        ) {
-            Ok(()) | Err(estimator::Error::FilterDiverged { .. }) => {}
-            Err(e) => return Err((s.t, e)),
-        }
-    }
-    smoother.finish(&mut |e| out.push(e.estimate));
-    Ok(out)
-}
-
-/// The smoother's estimates over a run's measured samples.
-pub fn smooth<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
-    model: estimator::Model<G, NQ, NV, NU, NF>,
-    spec: &EstimatorSpec<NV>,
-    samples: &[Sample<NQ, NV, NU, NF>],
-) -> Result<Vec<Option<Estimate<NF>>>, estimator::SampleError> {
-    use estimator::KalmanSmoother;
-    let model =
-        model.with_resolution(spec.settings.resolution).map_err(|error| estimator::SampleError { sample: 0, error })?;
-    let log: Vec<estimator::SmootherSample<NQ, NV, NU, NF>> = samples
-        .iter()
-        .map(|s| estimator::SmootherSample { t: s.t, q: s.q_measured, v: s.v_measured, u: s.u_commanded, acc: s.acc })
-        .collect();
-    G::Kalman::smooth(model, spec.settings.kalman.settings::<G, NQ, NU, NF>(), &log)
-}

@@ -41,6 +41,15 @@ impl Progress {
         if self.shown {
             self.bar.set_position((t * 1000.0).round() as u64);
             self.bar.set_message(format!("{t:.1} s"));
+            // The estimators run after the flight: say so rather than sit
+            // at the end of the bar.
+            if self.bar.length().is_some_and(|n| self.bar.position() >= n) {
+                if let Ok(style) = indicatif::ProgressStyle::with_template(
+                    "{bar:40} flown; the estimators are running, {elapsed} elapsed",
+                ) {
+                    self.bar.set_style(style);
+                }
+            }
         }
     }
 }
