@@ -61,7 +61,31 @@ fn reference(
             let settings = spec.settings.kalman.settings::<Planar4, 7, 4, 2>();
             (<Planar4 as estimator::GeneratedModel<7, 7, 4, 2>>::Kalman::smooth(model, settings, &log).unwrap(), 0)
         }
-        Method::FixedLag => (columns::fixed_lag(model, spec, samples).unwrap(), 0),
+        Method::FixedLag => {
+            use estimator::FixedLag;
+            let model = model.with_resolution(spec.settings.resolution).unwrap();
+            let settings = spec.settings.kalman.settings::<Planar4, 7, 4, 2>();
+            let lag = spec.settings.kalman.lag.unwrap_or(estimator::DEFAULT_LAG);
+            let mut smoother = <<Planar4 as estimator::GeneratedModel<7, 7, 4, 2>>::Kalman as KalmanSmoother<
+                Planar4,
+                7,
+                7,
+                4,
+                2,
+            >>::FixedLag::with_lag(model, settings, lag)
+            .unwrap();
+            let mut column = Vec::new();
+            for s in samples {
+                match smoother.update(s.t, &s.q_measured, &s.v_measured, &s.u_commanded, s.acc.as_ref(), &mut |e| {
+                    column.push(e.estimate)
+                }) {
+                    Ok(()) | Err(estimator::Error::FilterDiverged { .. }) => {}
+                    Err(e) => panic!("fixed-lag: {e}"),
+                }
+            }
+            smoother.finish(&mut |e| column.push(e.estimate));
+            (column, 0)
+        }
         _ => {
             let mut est = spec.build(model).unwrap();
             let (mut column, mut resets) = (Vec::new(), 0);

@@ -4,6 +4,8 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use super::linalg::axpy;
+
 /// Scalar update of component i by residual `residual` (minus what earlier
 /// channels already corrected) with noise variance r; returns the
 /// normalised innovation squared.
@@ -26,7 +28,7 @@ pub(crate) fn unit_update<const NX: usize>(
     // P - c c^T / s: the Joseph form for H = e_i and the optimal gain; the
     // upper triangle only (mirrored later).
     for (j, column) in p.as_mut_slice().chunks_exact_mut(NX).enumerate() {
-        crate::kalman::linalg::axpy(&mut column[..=j], -(c[j] / s), &c.as_slice()[..=j]);
+        axpy(&mut column[..=j], -(c[j] / s), &c.as_slice()[..=j]);
     }
     innovation * innovation / s
 }
