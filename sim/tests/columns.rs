@@ -62,7 +62,6 @@ fn reference(
             (<Planar4 as estimator::GeneratedModel<7, 7, 4, 2>>::Kalman::smooth(model, settings, &log).unwrap(), 0)
         }
         Method::FixedLag => {
-            use estimator::FixedLag;
             let model = model.with_resolution(spec.settings.resolution).unwrap();
             let settings = spec.settings.kalman.settings::<Planar4, 7, 4, 2>();
             let lag = spec.settings.kalman.lag.unwrap_or(estimator::DEFAULT_LAG);
