@@ -12,47 +12,30 @@ pub fn capi() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// libam.a of the test's own profile, never one left stale by another build.
+/// libam.a as the build of this test binary left it.
 ///
 /// A test's library dependency is built, with all its crate types, before
-/// the test binary is linked, so after `cargo test` libam.a is normally
-/// older than this binary and already current. The staticlib's file name
-/// carries no feature hash, though: a later build under other features
-/// (`cargo build -p am-capi --no-default-features ...`) overwrites it while
-/// cargo still counts this test build fresh. Then libam.a is newer than this
-/// binary, and only then is it rebuilt here, with `--workspace --lib
-/// --tests` (the crates and features `cargo test --workspace` uses). The
-/// rebuild used to run every time: it built the Python binding, which
-/// `cargo test` does not, and maturin then built it again (45 s each in CI).
+/// the test binary is linked; cargo leaves the staticlib in `deps/` (it
+/// copies a library up to the profile's directory only when the library
+/// is asked for by name). Its file name carries no feature hash, so
+/// another build can replace it; a libam.a newer than this binary is not
+/// the one this test was built with, and the test stops and names the fix.
+/// (It used to run `cargo build --workspace --lib --tests` every time,
+/// which built the Python binding that `cargo test` does not and maturin
+/// builds again: 45 s in CI.)
 pub fn library() -> PathBuf {
-    static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    BUILT
-        .get_or_init(|| {
-            let exe = std::env::current_exe().unwrap();
-            let profile_dir = exe.parent().and_then(Path::parent).unwrap().to_path_buf();
-            let lib = profile_dir.join("libam.a");
-            if !newer_than(&lib, &exe) {
-                return lib;
-            }
-            let mut cargo = Command::new(env!("CARGO"));
-            cargo.args(["build", "--workspace", "--lib", "--tests"]).current_dir(capi());
-            if profile_dir.file_name().is_some_and(|p| p == "release") {
-                cargo.arg("--release");
-            }
-            let status = cargo.status().expect("cargo runs");
-            assert!(status.success(), "cargo build --workspace --lib --tests failed");
-            assert!(lib.is_file(), "{} is missing after cargo build --workspace --lib --tests", lib.display());
-            lib
-        })
-        .clone()
-}
-
-/// Whether `file` is missing or was modified after `reference`.
-fn newer_than(file: &Path, reference: &Path) -> bool {
-    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
-    match (modified(file), modified(reference)) {
-        (Some(f), Some(r)) => f > r,
-        _ => true,
+    let exe = std::env::current_exe().unwrap();
+    let deps = exe.parent().unwrap();
+    let lib = deps.join("libam.a");
+    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified());
+    match (modified(&lib), modified(&exe)) {
+        (Ok(lib_time), Ok(exe_time)) if lib_time <= exe_time => lib,
+        (Err(e), _) => panic!("{}: {e}; `cargo test` builds it before this binary", lib.display()),
+        _ => panic!(
+            "{} is newer than this test binary: another build (other features) overwrote it and cargo \
+             cannot tell; `touch capi/src/lib.rs` and run the tests again",
+            lib.display()
+        ),
     }
 }
 
