@@ -13,8 +13,9 @@
 //! sandwich (r_w for e_w) was still 1.6x too small with 25 windows and 7
 //! parameters (the RMS of the normalised errors over 12 seeds: 1.57),
 //! the jackknife's form 1.3x. Over 10 s of flight with the default
-//! 0.2 s windows (45 of them) the RMS is 0.7-1.2 per parameter
-//! (`deviations_are_calibrated_over_seeds`).
+//! 0.2 s windows (45 of them), the estimates' spread over 128 noise seeds
+//! (planar4) and 48 (spatial4) is 0.84-1.12 of the stated deviation per
+//! parameter (`deviations_are_calibrated_over_seeds`).
 
 use nalgebra_lm::{DMatrix, DVector};
 

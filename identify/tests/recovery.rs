@@ -16,23 +16,6 @@ use estimator::{GeneratedModel, Model, Parameters};
 use flightlog::csv_log::LogSample;
 use identify::{identify, Settings};
 
-/// Each estimate's error divided by its deviation.
-fn normalised_errors<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
-    log: &[LogSample<NQ, NV, NU, NF>],
-    changes: &[(&str, f64)],
-    window: (f64, f64),
-) -> Vec<f64> {
-    let truth = G::Params::default();
-    let out = fit::<G, NQ, NV, NU, NF>(log, changes, window);
-    out.fitted.iter().map(|f| (f.estimate - truth.get(f.name).unwrap()) / f.std).collect()
-}
-
 /// Fits `changes` from the model they make.
 fn fit<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     log: &[LogSample<NQ, NV, NU, NF>],
@@ -120,29 +103,105 @@ fn spatial4_noise_free_to_one_per_cent() {
     recovers::<S4, 15, 14, 8, 3>(&spatial_free_flight(""), &SPATIAL_CHANGES, (0.05, 9.95), 0.01);
 }
 
-/// The deviations are calibrated: over 12 noise seeds of each model's
-/// calibration flight, the errors divided by their deviations have an RMS
-/// near 1 and nine in ten lie within two. Slow (about 1 min); run with
-/// `cargo test -p identify --release -- --ignored --nocapture`.
+/// Per fitted parameter, over `seeds` noise seeds of one flight: the mean
+/// error in units of its standard error (a bias shows as |t| well above
+/// 2), the spread of the estimates over the seeds against the deviation
+/// the fit states (calibrated: near 1; below 1 the fit is cautious), and
+/// the fraction of estimates within two stated deviations.
+struct Calibration {
+    name: &'static str,
+    t: f64,
+    spread_over_stated: f64,
+    within_two: f64,
+}
+
+fn calibration_over_seeds<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    flight_text: impl Fn(u64) -> String,
+    changes: &[(&'static str, f64)],
+    seeds: std::ops::Range<u64>,
+) -> Vec<Calibration> {
+    let truth = G::Params::default();
+    // (error, stated deviation) per parameter and seed.
+    let mut per_parameter = vec![Vec::new(); changes.len()];
+    for seed in seeds {
+        let log = flight::<G, NQ, NV, NU, NF>(&flight_text(seed));
+        let out = fit::<G, NQ, NV, NU, NF>(&log, changes, (0.05, 9.95));
+        for (samples, f) in per_parameter.iter_mut().zip(&out.fitted) {
+            samples.push((f.estimate - truth.get(f.name).unwrap(), f.std));
+        }
+    }
+    changes
+        .iter()
+        .zip(&per_parameter)
+        .map(|((name, _), samples)| {
+            let n = samples.len() as f64;
+            let mean = samples.iter().map(|s| s.0).sum::<f64>() / n;
+            let spread = (samples.iter().map(|s| (s.0 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+            let stated = (samples.iter().map(|s| s.1 * s.1).sum::<f64>() / n).sqrt();
+            Calibration {
+                name,
+                t: mean / (spread / n.sqrt()),
+                spread_over_stated: spread / stated,
+                within_two: samples.iter().filter(|s| s.0.abs() < 2.0 * s.1).count() as f64 / n,
+            }
+        })
+        .collect()
+}
+
+/// The deviations are calibrated and the estimates unbiased under the
+/// study's sensor noise: over 128 seeds of planar4's calibration flight
+/// and 48 of spatial4's, no parameter's mean error is more than 3.5 of its
+/// standard errors from zero, the spread over seeds is 0.7-1.3 of the
+/// stated deviation, and nine in ten estimates lie within two deviations.
+/// Fails on a covariance that ignores the windows' shared noise (2-4x too
+/// small, see `identify::uncertainty`) and on a noisy regressor's bias.
+/// Slow (about 4 min); the table of docs/identify.md:
+/// `cargo test --workspace --release --test identify -- --ignored --nocapture calibrated`.
 #[test]
 #[ignore]
 fn deviations_are_calibrated_over_seeds() {
-    let mut z = Vec::new();
-    for seed in 2..14 {
-        let with_seed = |text: String| text.replace("seed = 1", &format!("seed = {seed}"));
-        let planar = flight::<P4, 7, 7, 4, 2>(&(with_seed(planar_calibration()) + PLANAR_NOISE));
-        z.extend(normalised_errors::<P4, 7, 7, 4, 2>(&planar, &PLANAR_CHANGES, (0.05, 9.95)));
-        let spatial = flight::<S4, 15, 14, 8, 3>(&(with_seed(spatial_calibration()) + &spatial_noise()));
-        z.extend(normalised_errors::<S4, 15, 14, 8, 3>(&spatial, &SPATIAL_CHANGES, (0.05, 9.95)));
-    }
-    let rms = (z.iter().map(|z| z * z).sum::<f64>() / z.len() as f64).sqrt();
-    let within = z.iter().filter(|z| z.abs() < 2.0).count() as f64 / z.len() as f64;
-    eprintln!(
-        "{} estimates: RMS of the normalised errors {rms:.2}, {:.0} % within two deviations",
-        z.len(),
-        100.0 * within
+    let with_seed = |text: String, seed: u64| text.replace("seed = 1", &format!("seed = {seed}"));
+    let planar = calibration_over_seeds::<P4, 7, 7, 4, 2>(
+        |seed| with_seed(planar_calibration(), seed) + PLANAR_NOISE,
+        &PLANAR_CHANGES,
+        2..130,
     );
-    assert!(rms < 1.5 && within > 0.85, "{rms} {within}");
+    let spatial = calibration_over_seeds::<S4, 15, 14, 8, 3>(
+        |seed| with_seed(spatial_calibration(), seed) + &spatial_noise(),
+        &SPATIAL_CHANGES,
+        2..50,
+    );
+    println!("| model | parameter | mean error / its standard error | spread over seeds / stated deviation | within 2 deviations |");
+    println!("| --- | --- | --- | --- | --- |");
+    for (model, rows) in [("planar4 (128 seeds)", &planar), ("spatial4 (48 seeds)", &spatial)] {
+        for c in rows.iter() {
+            println!(
+                "| {model} | {} | {:+.2} | {:.2} | {:.0} % |",
+                c.name,
+                c.t,
+                c.spread_over_stated,
+                100.0 * c.within_two
+            );
+        }
+    }
+    for c in planar.iter().chain(&spatial) {
+        assert!(c.t.abs() < 3.5, "{}: mean error {:.2} standard errors from zero", c.name, c.t);
+        assert!(
+            (0.7..1.3).contains(&c.spread_over_stated),
+            "{}: spread {:.2} of the stated deviation",
+            c.name,
+            c.spread_over_stated
+        );
+    }
+    let all: Vec<&Calibration> = planar.iter().chain(&spatial).collect();
+    let within = all.iter().map(|c| c.within_two).sum::<f64>() / all.len() as f64;
+    assert!(within > 0.9, "{:.0} % within two deviations", 100.0 * within);
 }
 
 #[test]
