@@ -45,31 +45,15 @@ pub fn flight<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usiz
         .collect()
 }
 
-/// A calibration flight: a scenario's model, arm and tendon tension with
-/// its walls taken away and four waypoints 2.5 s apart instead of its
-/// reference, so that the base accelerates, climbs and sinks and the arm
-/// swings (10 s of free flight).
-pub fn calibration_flight(text: &str, waypoints: [&str; 4]) -> String {
-    let text = &text[..text.find("[[walls]]").expect("a wall")];
-    let start = text.find("position = [").expect("a reference");
-    let end = start + text[start..].find('\n').unwrap();
-    let points: Vec<String> =
-        waypoints.iter().enumerate().map(|(i, p)| format!("{{t = {:.1}, position = {p}}}", 2.5 * i as f64)).collect();
-    format!("{}waypoints = [{}]{}", &text[..start], points.join(", "), &text[end..])
-}
-
+/// The built-in calibration flights (10 s of free flight through four
+/// waypoints, noise-free): `scenarios/calibration.toml` and
+/// `scenarios/calibration3d.toml`.
 pub fn planar_calibration() -> String {
-    calibration_flight(
-        include_str!("../../../scenarios/wall.toml"),
-        ["[1.0, 1.0]", "[-1.0, 0.3]", "[0.5, 1.5]", "[0.0, 0.5]"],
-    )
+    include_str!("../../../scenarios/calibration.toml").to_string()
 }
 
 pub fn spatial_calibration() -> String {
-    calibration_flight(
-        include_str!("../../../scenarios/wall3d.toml"),
-        ["[1.0, 0.5, 1.0]", "[-1.0, -0.5, 0.3]", "[0.5, 1.0, 1.5]", "[0.0, 0.0, 0.5]"],
-    )
+    include_str!("../../../scenarios/calibration3d.toml").to_string()
 }
 
 /// The planar4 calibration flight with `noise` (a `[noise]` table or "").

@@ -14,6 +14,8 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("wall3d", include_str!("../../../scenarios/wall3d.toml")),
     ("wall3d_px4", include_str!("../../../scenarios/wall3d_px4.toml")),
     ("calibration3d_px4", include_str!("../../../scenarios/calibration3d_px4.toml")),
+    ("calibration", include_str!("../../../scenarios/calibration.toml")),
+    ("calibration3d", include_str!("../../../scenarios/calibration3d.toml")),
 ];
 
 /// The largest scenario file read [bytes].
