@@ -1,10 +1,11 @@
-//! `am identify` end to end, the calibrate-then-estimate workflow: the
-//! paper's wall log (planar4, noise-free and under the study's realistic
-//! sensor noise) and the 3-D wall log (spatial4, under noise), a
+//! `am identify` end to end, the calibrate-then-estimate workflow from a
 //! deliberately wrong starting model (thrust scales -7 %, base mass +8 %,
-//! joint stiffness -15 %, tendon offset +10 %), the free flight before
-//! contact fitted, and the whole log estimated by every method with the
-//! written parameter file.
+//! joint stiffness -15 %, tendon offset +10 %): the paper's wall log
+//! (planar4, noise-free) fitted on its own free flight before contact, and
+//! under the study's realistic sensor noise the wall and the 3-D wall logs
+//! (planar4, spatial4) with the parameters fitted on a separate noisy
+//! calibration flight; then the whole contact log estimated by every
+//! method with the written parameter file.
 //!
 //! Then the same command on PX4 flight-stack logs (a ULog and its MCAP
 //! twin) and as a static arm calibration (a table of poses, a log of
@@ -75,33 +76,26 @@ struct Calibrated {
     /// The parameter file `am identify` wrote.
     file: toml::Table,
     /// Per method: the force's RMS error in steady contact with the exact
-    /// model, the calibrated one and the wrong start [N].
-    rms: Vec<(&'static str, f64, f64, f64)>,
+    /// model, the calibrated one and (noise-free) the wrong start [N].
+    rms: Vec<(&'static str, f64, f64, Option<f64>)>,
 }
 
 /// Flies the built-in `scenario` (with the study's realistic sensor noise
-/// if `noisy`), writes its log as a flight holds it (the measured state
-/// under the model's names, the inputs), fits `wrong`'s parameters from
-/// the wrong start over the free flight before contact, and estimates
-/// the whole log by every method with the exact, the calibrated and the
-/// wrong model.
-fn calibrate_then_estimate<
-    G: GeneratedModel<NQ, NV, NU, NF>,
-    const NQ: usize,
-    const NV: usize,
-    const NU: usize,
-    const NF: usize,
->(
+/// under `noise_seed`, if given) into `dir`: the simulator's table and the
+/// log as a flight holds it (the measured state under the model's names,
+/// the inputs).
+fn flown<G: GeneratedModel<NQ, NV, NU, NF>, const NQ: usize, const NV: usize, const NU: usize, const NF: usize>(
     scenario: &str,
-    wrong: &[(&str, f64)],
-    noisy: bool,
-) -> Calibrated {
-    let dir = scratch(&format!("{scenario}-{}", if noisy { "noisy" } else { "clean" }));
+    noise_seed: Option<u64>,
+    dir: &Path,
+) -> ((Vec<String>, Vec<Vec<f64>>), PathBuf) {
     let mut text =
         std::fs::read_to_string(format!("{}/../scenarios/{scenario}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
-    if noisy {
+    if let Some(seed) = noise_seed {
         let (q, v) = am_cli::commands::study::cases::realistic_noise::<G, NQ, NV, NU, NF>();
         let list = |x: &[f64]| x.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", ");
+        assert!(text.contains("seed = 1"), "{scenario}: no seed to replace");
+        text = text.replace("seed = 1", &format!("seed = {seed}"));
         text += &format!("\n[noise]\nq = [{}]\nv = [{}]\n", list(q.as_slice()), list(v.as_slice()));
     }
     let scenario_file = dir.join(format!("{scenario}.toml"));
@@ -120,8 +114,31 @@ fn calibrate_then_estimate<
         log_text += &columns.iter().map(|c| format!("{:?}", c[k])).collect::<Vec<_>>().join(",");
         log_text.push('\n');
     }
-    let log = dir.join("log.csv");
+    let log = dir.join(format!("{scenario}_log.csv"));
     std::fs::write(&log, log_text).unwrap();
+    (sim, log)
+}
+
+/// Flies the built-in contact `scenario` (with the study's realistic
+/// sensor noise if `noisy`, seed 1), fits `wrong`'s parameters from the
+/// wrong start, and estimates the whole log by every method with the
+/// exact, the calibrated and the wrong model. The fit reads the built-in
+/// `calibration` flight if given (its noise seed 2, its whole 10 s), or
+/// else the contact log's own free flight before the contact.
+fn calibrate_then_estimate<
+    G: GeneratedModel<NQ, NV, NU, NF>,
+    const NQ: usize,
+    const NV: usize,
+    const NU: usize,
+    const NF: usize,
+>(
+    scenario: &str,
+    calibration: Option<&str>,
+    wrong: &[(&str, f64)],
+    noisy: bool,
+) -> Calibrated {
+    let dir = scratch(&format!("{scenario}-{}", if noisy { "noisy" } else { "clean" }));
+    let (sim, log) = flown::<G, NQ, NV, NU, NF>(scenario, noisy.then_some(1), &dir);
 
     let axes = &["fx", "fy", "fz"][..NF];
     let t = column(&sim, "t");
@@ -134,8 +151,15 @@ fn calibrate_then_estimate<
         wrong.iter().map(|(name, factor)| format!("{name}={:?}", true_values.get(name).unwrap() * factor)).collect();
     let calibrated = dir.join("calibrated.toml");
     let fit = wrong.iter().map(|(name, _)| *name).collect::<Vec<_>>().join(",");
-    let window = format!("0.05:{:?}", onset - 0.05);
-    let mut args = vec!["identify", "--model", G::NAME, "--input", log.to_str().unwrap(), "--fit", &fit];
+    let (fit_log, window) = match calibration {
+        Some(flight) => {
+            let (cal_sim, cal_log) = flown::<G, NQ, NV, NU, NF>(flight, noisy.then_some(2), &dir);
+            let end = column(&cal_sim, "t").last().copied().unwrap();
+            (cal_log, format!("0.05:{:?}", end - 0.05))
+        }
+        None => (log.clone(), format!("0.05:{:?}", onset - 0.05)),
+    };
+    let mut args = vec!["identify", "--model", G::NAME, "--input", fit_log.to_str().unwrap(), "--fit", &fit];
     args.extend(["--window", &window, "--out", calibrated.to_str().unwrap()]);
     for p in &wrong_params {
         args.extend(["--param", p]);
@@ -180,7 +204,10 @@ fn calibrate_then_estimate<
                 assert_eq!(code, 0, "{} {}: {stderr}", G::NAME, method.name());
                 steady_rms(&out)
             };
-            (method.name(), run(None, "exact"), run(Some(&calibrated), "calibrated"), run(Some(&wrong_file), "wrong"))
+            // Under noise the wrong start's error is not asserted (see
+            // `assert_calibrated_estimates`), so it is not estimated.
+            let wrong = (!noisy).then(|| run(Some(&wrong_file), "wrong"));
+            (method.name(), run(None, "exact"), run(Some(&calibrated), "calibrated"), wrong)
         })
         .collect();
     let _ = std::fs::remove_dir_all(&dir);
@@ -190,23 +217,16 @@ fn calibrate_then_estimate<
 /// Every method's estimate with the calibrated model within 1.1x of the
 /// exact model's; noise-free, the wrong start's also far worse (under
 /// noise the differentiated speeds' noise can outweigh its phantom force).
-///
-/// Under noise the offline smoother is held to 1.5x: its exact-model error
-/// in steady contact is 0.9-1.2 mN, below what a calibration from the
-/// short free flight before contact resolves. The calibrated model adds
-/// 0.5-1.2 mN there (measured 2026-12-22): on planar4, 2.2 s of free
-/// flight (11 windows) put the thrust scales and the base mass 0.6-0.7 %
-/// low, 2.1-2.4 of their stated deviations, and the smoother read 1.4x.
-fn assert_calibrated_estimates(model: &str, run: &Calibrated, noise_free: bool) {
+fn assert_calibrated_estimates(model: &str, run: &Calibrated) {
     let mut failures = Vec::new();
     for &(method, exact, calibrated, wrong) in &run.rms {
-        eprintln!("{model} {method}: exact {exact:.5} N, calibrated {calibrated:.5} N, wrong {wrong:.5} N");
-        let allowed = if !noise_free && method == estimator::Method::Smoother.name() { 1.5 } else { 1.1 };
+        eprintln!("{model} {method}: exact {exact:.5} N, calibrated {calibrated:.5} N, wrong {wrong:?} N");
+        let allowed = 1.1;
         if calibrated > allowed * exact + 1e-6 {
             failures.push(format!("{method}: calibrated {calibrated} N, over {allowed}x the exact model's {exact} N"));
         }
-        if noise_free && wrong <= 1.5 * calibrated {
-            failures.push(format!("{method}: the wrong model ({wrong} N) against {calibrated} N"));
+        if wrong.is_some_and(|wrong| wrong <= 1.5 * calibrated) {
+            failures.push(format!("{method}: the wrong model ({wrong:?} N) against {calibrated} N"));
         }
     }
     assert!(failures.is_empty(), "{model}:\n{}", failures.join("\n"));
@@ -214,23 +234,36 @@ fn assert_calibrated_estimates(model: &str, run: &Calibrated, noise_free: bool) 
 
 #[test]
 fn a_wrong_model_is_calibrated_and_its_estimates_match_the_exact_models() {
-    let run = calibrate_then_estimate::<estimator::planar4::Planar4, 7, 7, 4, 2>("wall", &PLANAR_WRONG, false);
+    let run = calibrate_then_estimate::<estimator::planar4::Planar4, 7, 7, 4, 2>("wall", None, &PLANAR_WRONG, false);
     let truth = <estimator::planar4::Planar4 as GeneratedModel<7, 7, 4, 2>>::Params::default();
     for (name, _) in PLANAR_WRONG {
         let value = run.file[name].as_float().unwrap();
         let true_value = truth.get(name).unwrap();
         assert!((value / true_value - 1.0).abs() < 0.01, "{name} = {value} against {true_value}");
     }
-    assert_calibrated_estimates("planar4", &run, true);
+    assert_calibrated_estimates("planar4", &run);
 }
 
 #[test]
-fn under_realistic_noise_the_calibrated_estimates_match_the_exact_models_planar_and_spatial() {
-    let planar = calibrate_then_estimate::<estimator::planar4::Planar4, 7, 7, 4, 2>("wall", &PLANAR_WRONG, true);
-    let spatial =
-        calibrate_then_estimate::<estimator::spatial4::Spatial4, 15, 14, 8, 3>("wall3d", &SPATIAL_WRONG, true);
-    assert_calibrated_estimates("spatial4", &spatial, false);
-    assert_calibrated_estimates("planar4", &planar, false);
+fn under_realistic_noise_a_calibration_flight_calibrates_planar4_for_every_method() {
+    let run = calibrate_then_estimate::<estimator::planar4::Planar4, 7, 7, 4, 2>(
+        "wall",
+        Some("calibration"),
+        &PLANAR_WRONG,
+        true,
+    );
+    assert_calibrated_estimates("planar4", &run);
+}
+
+#[test]
+fn under_realistic_noise_a_calibration_flight_calibrates_spatial4_for_every_method() {
+    let run = calibrate_then_estimate::<estimator::spatial4::Spatial4, 15, 14, 8, 3>(
+        "wall3d",
+        Some("calibration3d"),
+        &SPATIAL_WRONG,
+        true,
+    );
+    assert_calibrated_estimates("spatial4", &run);
 }
 
 const SPATIAL_FIT: &str =
