@@ -125,13 +125,14 @@ fn calibration_over_seeds<
     flight_text: impl Fn(u64) -> String,
     changes: &[(&'static str, f64)],
     seeds: std::ops::Range<u64>,
+    window: (f64, f64),
 ) -> Vec<Calibration> {
     let truth = G::Params::default();
     // (error, stated deviation) per parameter and seed.
     let mut per_parameter = vec![Vec::new(); changes.len()];
     for seed in seeds {
         let log = flight::<G, NQ, NV, NU, NF>(&flight_text(seed));
-        let out = fit::<G, NQ, NV, NU, NF>(&log, changes, (0.05, 9.95));
+        let out = fit::<G, NQ, NV, NU, NF>(&log, changes, window);
         for (samples, f) in per_parameter.iter_mut().zip(&out.fitted) {
             samples.push((f.estimate - truth.get(f.name).unwrap(), f.std));
         }
@@ -171,11 +172,13 @@ fn deviations_are_calibrated_over_seeds() {
         |seed| with_seed(planar_calibration(), seed) + PLANAR_NOISE,
         &PLANAR_CHANGES,
         2..130,
+        (0.05, 9.95),
     );
     let spatial = calibration_over_seeds::<S4, 15, 14, 8, 3>(
         |seed| with_seed(spatial_calibration(), seed) + &spatial_noise(),
         &SPATIAL_CHANGES,
         2..50,
+        (0.05, 9.95),
     );
     println!("| model | parameter | mean error / its standard error | spread over seeds / stated deviation | within 2 deviations |");
     println!("| --- | --- | --- | --- | --- |");
@@ -202,6 +205,51 @@ fn deviations_are_calibrated_over_seeds() {
     let all: Vec<&Calibration> = planar.iter().chain(&spatial).collect();
     let within = all.iter().map(|c| c.within_two).sum::<f64>() / all.len() as f64;
     assert!(within > 0.9, "{:.0} % within two deviations", 100.0 * within);
+}
+
+/// The stated deviations are not understated when the windows are few:
+/// planar4's calibration flight under the study's noise, fitted on its
+/// first 2.2 s (11 windows, just above `identify::MIN_WINDOWS`), 4.2 s
+/// (21) and 10 s (49), over 64 seeds each: for every parameter the spread
+/// over seeds is below 1.3 of the stated deviation and more than 85 % of
+/// the estimates lie within two. Fails on a covariance whose small-sample
+/// correction is wrong (the plain sandwich, each window's leverage not
+/// undone, was 1.6x too small with 25 windows: `identify::uncertainty`). Slow (about 45 s); the
+/// table of docs/identify.md:
+/// `cargo test --workspace --release --test identify -- --ignored --nocapture few_windows`.
+#[test]
+#[ignore]
+fn deviations_hold_with_few_windows() {
+    let with_seed = |text: String, seed: u64| text.replace("seed = 1", &format!("seed = {seed}"));
+    println!("| fitted on | parameter | mean error / its standard error | spread over seeds / stated deviation | within 2 deviations |");
+    println!("| --- | --- | --- | --- | --- |");
+    let mut failures = Vec::new();
+    for end in [2.25, 4.25, 9.95] {
+        let rows = calibration_over_seeds::<P4, 7, 7, 4, 2>(
+            |seed| with_seed(planar_calibration(), seed) + PLANAR_NOISE,
+            &PLANAR_CHANGES,
+            2..66,
+            (0.05, end),
+        );
+        for c in &rows {
+            println!(
+                "| 0.05-{end} s | {} | {:+.2} | {:.2} | {:.0} % |",
+                c.name,
+                c.t,
+                c.spread_over_stated,
+                100.0 * c.within_two
+            );
+            if c.spread_over_stated >= 1.3 || c.within_two <= 0.85 {
+                failures.push(format!(
+                    "0.05-{end} s: {}: spread {:.2}, {:.0} % within two",
+                    c.name,
+                    c.spread_over_stated,
+                    100.0 * c.within_two
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
 }
 
 #[test]
