@@ -20,7 +20,7 @@ PY_REQUIREMENTS := python/requirements-dev.txt
 PY_STAMP := $(VENV)/.installed-python
 AMGEN := cd codegen && ../$(VENV_PY) -m amgen
 
-.PHONY: codegen check-generated test test-codegen test-rust test-logs test-python venv clean-venv
+.PHONY: codegen check-generated test test-codegen test-rust test-logs test-python venv test-env clean-venv
 
 # The header writer needs no generated C (it builds the estimator with no model).
 HEADER := cargo run --quiet --release -p am-header --
@@ -55,6 +55,9 @@ test-codegen: $(STAMP)
 	cd codegen && ../$(VENV_PY) -m unittest discover -s tests -t .
 
 venv: $(STAMP)
+
+# Every Python package `make test` needs: what CI installs while cargo builds.
+test-env: $(STAMP) $(LOGS_STAMP) $(PY_STAMP)
 
 # The virtual environment holds exactly the versions pinned in requirements.txt.
 $(STAMP): codegen/requirements.txt
