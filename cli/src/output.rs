@@ -36,21 +36,31 @@ pub fn write_all<
     if formats.iter().any(|f| *f != LogFormat::Csv) {
         flight_logs = flight_stack_logs(scenario, run, &stem, formats)?;
     }
+    // The CSV and the figures are independent: written side by side (on
+    // `am sim wall`, 40 ms and 75 ms of a 0.4 s run). The CSV's error is
+    // reported first, as when they were written one after the other.
     let csv_path = stem.with_extension("csv");
-    atomic::publish(&csv_path, |tmp| {
-        let file = fs::File::create(tmp)?;
-        log::write_csv::<G, NQ, NV, NU, NF>(run, file)
-    })
-    .map_err(|e: io::Error| format!("{}: {e}", csv_path.display()))?;
-
-    let axes = flightlog::format::axes(&G::FORCE_AXES);
-    let title = if scenario.description.is_empty() {
-        scenario.name.clone()
-    } else {
-        format!("{}: {}", scenario.name, scenario.description)
-    };
-    let figure = plot::Figure::from_run(&title, axes, run, &scenario.walls);
-    plot::write(&figure, &stem)?;
+    let (csv, figures) = rayon::join(
+        || {
+            atomic::publish(&csv_path, |tmp| {
+                let file = fs::File::create(tmp)?;
+                log::write_csv::<G, NQ, NV, NU, NF>(run, file)
+            })
+            .map_err(|e: io::Error| format!("{}: {e}", csv_path.display()))
+        },
+        || {
+            let axes = flightlog::format::axes(&G::FORCE_AXES);
+            let title = if scenario.description.is_empty() {
+                scenario.name.clone()
+            } else {
+                format!("{}: {}", scenario.name, scenario.description)
+            };
+            let figure = plot::Figure::from_run(&title, axes, run, &scenario.walls);
+            plot::write(&figure, &stem)
+        },
+    );
+    csv?;
+    figures?;
 
     let json_path = out.join(format!("{}_summary.json", scenario.name));
     let json = serde_json::to_string_pretty(summary).map_err(|e| e.to_string())? + "\n";

@@ -439,19 +439,28 @@ fn force_panel<DB: DrawingBackend>(
 /// Writes `<stem>.png` and `<stem>.svg`, each atomically.
 pub fn write(fig: &Figure, stem: &Path) -> Result<(), String> {
     register_font();
-    let png = stem.with_extension("png");
-    flightlog::output::publish(&png, |tmp| {
-        let root = BitMapBackend::new(tmp, (WIDTH, fig.height())).into_drawing_area();
-        draw(&root, fig).map_err(|e| std::io::Error::other(e.to_string()))?;
-        root.present().map_err(|e| std::io::Error::other(e.to_string()))
-    })
-    .map_err(|e: std::io::Error| format!("{}: {e}", png.display()))?;
-    let svg = stem.with_extension("svg");
-    let mut text = String::new();
-    {
-        let root = SVGBackend::with_string(&mut text, (WIDTH, fig.height())).into_drawing_area();
-        draw(&root, fig).map_err(|e| format!("{}: {e}", svg.display()))?;
-        root.present().map_err(|e| format!("{}: {e}", svg.display()))?;
-    }
-    flightlog::output::write(&svg, text.as_bytes()).map_err(|e| format!("{}: {e}", svg.display()))
+    // The two renderings share nothing but the figure: drawn side by side.
+    let (png, svg) = rayon::join(
+        || {
+            let png = stem.with_extension("png");
+            flightlog::output::publish(&png, |tmp| {
+                let root = BitMapBackend::new(tmp, (WIDTH, fig.height())).into_drawing_area();
+                draw(&root, fig).map_err(|e| std::io::Error::other(e.to_string()))?;
+                root.present().map_err(|e| std::io::Error::other(e.to_string()))
+            })
+            .map_err(|e: std::io::Error| format!("{}: {e}", png.display()))
+        },
+        || {
+            let svg = stem.with_extension("svg");
+            let mut text = String::new();
+            {
+                let root = SVGBackend::with_string(&mut text, (WIDTH, fig.height())).into_drawing_area();
+                draw(&root, fig).map_err(|e| format!("{}: {e}", svg.display()))?;
+                root.present().map_err(|e| format!("{}: {e}", svg.display()))?;
+            }
+            flightlog::output::write(&svg, text.as_bytes()).map_err(|e| format!("{}: {e}", svg.display()))
+        },
+    );
+    png?;
+    svg
 }
