@@ -17,7 +17,9 @@ of the body kinematics.
   any generalised speeds: with J_c = dv_c/dv and J_w = domega/dv,
       M v' + C v = sum_b J_c^T m a_c + J_w^T (I alpha + omega x I omega),
   a_c and alpha the time derivatives of the body velocities along
-  (q' = N v, v'); M = sum_b m J_c^T J_c + J_w^T I J_w.
+  (q' = N v, v'); M = sum_b m J_c^T J_c + J_w^T I J_w, or the same M in
+  the composite-rigid-body form where that takes fewer instructions
+  (spatial4's forward dynamics 7,635 -> 5,750).
 * The observer's beta = G + K + D v - C^T v uses C^T v = Mdot v - C v
   (true for any C with Mdot = C + C^T), Mdot v the derivative of the
   momentum M(q) v along q' = N(q) v at fixed v. With N = I it is dT/dq,
@@ -122,6 +124,7 @@ def derive(mech: Mechanism, gravity: ca.SX) -> Terms:
     J_EE = ca.jacobian(xd_EE, v)
 
     M_kane, inertial_kane = _projected_newton_euler(mech, vd)
+    M_kane = _cheaper(M_kane, _composite_mass_matrix(mech))
     coriolis_kane = ca.substitute(inertial_kane, vd, ca.DM.zeros(nv))
     momentum_kane = _body_momentum(mech)
 
@@ -210,6 +213,98 @@ def _projected_newton_euler(mech: Mechanism, vd: ca.SX) -> tuple[ca.SX, ca.SX]:
         inertial += ca.jtimes(vc, v, body.mass * a, True) + ca.jtimes(w, v, moment, True)
         M += body.mass * ca.mtimes(J_c.T, J_c) + ca.mtimes(J_w.T, ca.mtimes(inertia, J_w))
     return M, inertial
+
+
+def _cheaper(*forms: ca.SX) -> ca.SX:
+    """Of equal forms of one quantity, the one that takes the fewest
+    instructions after common-subexpression elimination."""
+    counts = []
+    for form in forms:
+        inputs = ca.vertcat(*ca.symvar(form))
+        counts.append(ca.Function("form", [inputs], [form], {"cse": True}).n_instructions())
+    return forms[counts.index(min(counts))]
+
+
+def _skew(c: ca.SX) -> ca.SX:
+    return ca.vertcat(ca.horzcat(0, -c[2], c[1]), ca.horzcat(c[2], 0, -c[0]), ca.horzcat(-c[1], c[0], 0))
+
+
+def _composite_mass_matrix(mech: Mechanism) -> ca.SX:
+    """M in the composite-rigid-body form: M_kl = S_k^T I^c S_l, S_k the
+    twist (world-frame angular velocity, and the velocity of the body point
+    at the base's centre of mass) per unit of speed k, the same for every
+    body speed k moves (rigid links), and I^c the summed spatial inertias,
+    about that point, of the bodies both speeds move. On a chain those are
+    the bodies from the later speed's first one outwards, and each such sum
+    extends the next one's: one 6 x 6 product per entry instead of a sum
+    over bodies. Measured with CasADi 3.8.2 (instructions, with CSE): M
+    3,889 -> 1,904 on spatial4, 313 -> 202 on planar4, the forward dynamics
+    7,635 -> 5,750 and 803 -> 689; a rigid tool's single body 17 -> 205,
+    so the form with fewer instructions is emitted (`_cheaper`).
+
+    The reference point moves with the machine: about the world origin
+    (tried first) the inertias carry m |c|^2, which at 40 m from the origin
+    is 1e9 times a link's inertia, and M's joint entries lost nine digits
+    (the energy test's integration then failed).
+
+    Body b's inertia about the point, r = c - c_base, for the twist
+    V = (w, v_P) with v_c = v_P + w x r:
+    [[I_w + m [r]x^T [r]x, m [r]x], [-m [r]x, m 1]], I_w = R I R^T, so that
+    1/2 V^T I V = 1/2 (m |v_c|^2 + w^T I_w w)."""
+    v = mech.v
+    nv = v.numel()
+    twists, inertias, moved = [], [], []
+    # r = c - c_base does not depend on where the base is: formed with the
+    # base's position at zero, it is not the difference of two large
+    # numbers far from the origin.
+    position = mech.q[0:mech.dim]
+    base = mech.bodies[0].com
+
+    def offset(com: ca.SX) -> ca.SX:
+        return ca.substitute(com - base, position, ca.DM.zeros(mech.dim))
+
+    for body in mech.bodies:
+        if body.com.numel() == 2:  # planar: embedded in space, every rotation about z
+            r, vc = ca.vertcat(offset(body.com), 0), ca.vertcat(body.velocity, 0)
+            w = ca.vertcat(0, 0, body.omega)
+            i_w = ca.diag(ca.vertcat(0, 0, body.inertia))
+        else:
+            r, vc = offset(body.com), body.velocity
+            w = ca.mtimes(body.rotation, body.omega)
+            i_w = ca.mtimes(body.rotation, ca.mtimes(ca.SX(body.inertia), body.rotation.T))
+        twist = ca.jacobian(ca.vertcat(w, vc - ca.cross(w, r)), v)
+        cx = _skew(r)
+        m = body.mass
+        twists.append(twist)
+        inertias.append(ca.vertcat(ca.horzcat(i_w + m * ca.mtimes(cx.T, cx), m * cx),
+                                   ca.horzcat(-m * cx, m * ca.SX.eye(3))))
+        moved.append(frozenset(k for k in range(nv) if any(not twist[i, k].is_zero() for i in range(6))))
+    bodies = range(len(twists))
+    column = [twists[min(b for b in bodies if k in moved[b])][:, k] for k in range(nv)]
+    composite: dict[frozenset, ca.SX] = {}
+
+    def inertia_of(group: frozenset) -> ca.SX:
+        # The innermost body added to the sum of the rest: on a chain the
+        # rest is the next suffix, already summed.
+        if group not in composite:
+            rest = group - {min(group)}
+            composite[group] = inertias[min(group)] + (inertia_of(rest) if rest else 0)
+        return composite[group]
+
+    force: dict[tuple, ca.SX] = {}
+    M = ca.SX(nv, nv)
+    for l in range(nv):
+        for k in range(l + 1):
+            group = frozenset(b for b in bodies if k in moved[b] and l in moved[b])
+            if not group:
+                continue
+            # I^c S_j for the speed j whose bodies are the group (the outer
+            # one on a chain): shared by every entry of j's column.
+            j, i = (k, l) if group == frozenset(b for b in bodies if k in moved[b]) else (l, k)
+            if (group, j) not in force:
+                force[(group, j)] = ca.mtimes(inertia_of(group), column[j])
+            M[k, l] = M[l, k] = ca.dot(column[i], force[(group, j)])
+    return M
 
 
 def _body_coriolis_matrix(mech: Mechanism) -> ca.SX:
