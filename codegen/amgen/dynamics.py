@@ -215,13 +215,15 @@ def _projected_newton_euler(mech: Mechanism, vd: ca.SX) -> tuple[ca.SX, ca.SX]:
     return M, inertial
 
 
+def instructions(expr: ca.SX) -> int:
+    """The instructions of a function evaluating `expr` from its symbols,
+    after common-subexpression elimination."""
+    return ca.Function("form", [ca.vertcat(*ca.symvar(expr))], [expr], {"cse": True}).n_instructions()
+
+
 def _cheaper(*forms: ca.SX) -> ca.SX:
-    """Of equal forms of one quantity, the one that takes the fewest
-    instructions after common-subexpression elimination."""
-    counts = []
-    for form in forms:
-        inputs = ca.vertcat(*ca.symvar(form))
-        counts.append(ca.Function("form", [inputs], [form], {"cse": True}).n_instructions())
+    """Of equal forms of one quantity, the one with the fewest instructions."""
+    counts = [instructions(form) for form in forms]
     return forms[counts.index(min(counts))]
 
 
@@ -280,7 +282,9 @@ def _composite_mass_matrix(mech: Mechanism) -> ca.SX:
                                    ca.horzcat(-m * cx, m * ca.SX.eye(3))))
         moved.append(frozenset(k for k in range(nv) if any(not twist[i, k].is_zero() for i in range(6))))
     bodies = range(len(twists))
-    column = [twists[min(b for b in bodies if k in moved[b])][:, k] for k in range(nv)]
+    # The bodies each speed moves.
+    moves = [frozenset(b for b in bodies if k in moved[b]) for k in range(nv)]
+    column = [twists[min(moves[k])][:, k] for k in range(nv)]
     composite: dict[frozenset, ca.SX] = {}
 
     def inertia_of(group: frozenset) -> ca.SX:
@@ -295,12 +299,12 @@ def _composite_mass_matrix(mech: Mechanism) -> ca.SX:
     M = ca.SX(nv, nv)
     for l in range(nv):
         for k in range(l + 1):
-            group = frozenset(b for b in bodies if k in moved[b] and l in moved[b])
+            group = moves[k] & moves[l]
             if not group:
                 continue
             # I^c S_j for the speed j whose bodies are the group (the outer
             # one on a chain): shared by every entry of j's column.
-            j, i = (k, l) if group == frozenset(b for b in bodies if k in moved[b]) else (l, k)
+            j, i = (k, l) if group == moves[k] else (l, k)
             if (group, j) not in force:
                 force[(group, j)] = ca.mtimes(inertia_of(group), column[j])
             M[k, l] = M[l, k] = ca.dot(column[i], force[(group, j)])

@@ -18,10 +18,6 @@ from amgen import dynamics, geometry, kinematics, parameters
 MODELS = sorted((Path(__file__).resolve().parent.parent / "models").glob("*.toml"))
 
 
-def count(expr):
-    return ca.Function("f", [ca.vertcat(*ca.symvar(expr))], [expr], {"cse": True}).n_instructions()
-
-
 class CompositeMassMatrix(unittest.TestCase):
     def test_every_model(self):
         rng = np.random.default_rng(3)
@@ -49,6 +45,7 @@ class CompositeMassMatrix(unittest.TestCase):
                     a, b = (np.array(m) for m in f(q, params))
                     np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-14 * np.abs(a).max())
                 terms = dynamics.derive(mech, p["gravity"])
+                count = dynamics.instructions
                 self.assertEqual(count(terms.M_kane), min(count(kane), count(composite)))
 
 
