@@ -115,6 +115,8 @@ struct Calibration {
     within_two: f64,
 }
 
+/// Per time window (each fitted on the same flights, one per seed), per
+/// parameter.
 fn calibration_over_seeds<
     G: GeneratedModel<NQ, NV, NU, NF>,
     const NQ: usize,
@@ -125,34 +127,54 @@ fn calibration_over_seeds<
     flight_text: impl Fn(u64) -> String,
     changes: &[(&'static str, f64)],
     seeds: std::ops::Range<u64>,
-    window: (f64, f64),
-) -> Vec<Calibration> {
+    windows: &[(f64, f64)],
+) -> Vec<Vec<Calibration>> {
     let truth = G::Params::default();
-    // (error, stated deviation) per parameter and seed.
-    let mut per_parameter = vec![Vec::new(); changes.len()];
+    // (error, stated deviation) per window, parameter and seed.
+    let mut per_parameter = vec![vec![Vec::new(); changes.len()]; windows.len()];
     for seed in seeds {
         let log = flight::<G, NQ, NV, NU, NF>(&flight_text(seed));
-        let out = fit::<G, NQ, NV, NU, NF>(&log, changes, window);
-        for (samples, f) in per_parameter.iter_mut().zip(&out.fitted) {
-            samples.push((f.estimate - truth.get(f.name).unwrap(), f.std));
+        for (window, per_parameter) in windows.iter().zip(per_parameter.iter_mut()) {
+            let out = fit::<G, NQ, NV, NU, NF>(&log, changes, *window);
+            for (samples, f) in per_parameter.iter_mut().zip(&out.fitted) {
+                samples.push((f.estimate - truth.get(f.name).unwrap(), f.std));
+            }
         }
     }
-    changes
-        .iter()
-        .zip(&per_parameter)
-        .map(|((name, _), samples)| {
-            let n = samples.len() as f64;
-            let mean = samples.iter().map(|s| s.0).sum::<f64>() / n;
-            let spread = (samples.iter().map(|s| (s.0 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-            let stated = (samples.iter().map(|s| s.1 * s.1).sum::<f64>() / n).sqrt();
-            Calibration {
-                name,
-                t: mean / (spread / n.sqrt()),
-                spread_over_stated: spread / stated,
-                within_two: samples.iter().filter(|s| s.0.abs() < 2.0 * s.1).count() as f64 / n,
-            }
-        })
-        .collect()
+    let summary = |per_parameter: &Vec<Vec<(f64, f64)>>| {
+        changes
+            .iter()
+            .zip(per_parameter)
+            .map(|((name, _), samples)| {
+                let n = samples.len() as f64;
+                let mean = samples.iter().map(|s| s.0).sum::<f64>() / n;
+                let spread = (samples.iter().map(|s| (s.0 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+                let stated = (samples.iter().map(|s| s.1 * s.1).sum::<f64>() / n).sqrt();
+                Calibration {
+                    name,
+                    t: mean / (spread / n.sqrt()),
+                    spread_over_stated: spread / stated,
+                    within_two: samples.iter().filter(|s| s.0.abs() < 2.0 * s.1).count() as f64 / n,
+                }
+            })
+            .collect()
+    };
+    per_parameter.iter().map(summary).collect()
+}
+
+/// A calibration flight's text with its noise seed replaced.
+fn seeded(text: String, seed: u64) -> String {
+    text.replace("seed = 1", &format!("seed = {seed}"))
+}
+
+/// The header of the tables these tests print (docs/identify.md's).
+fn print_header(first: &str) {
+    println!("| {first} | parameter | mean error / its standard error | spread over seeds / stated deviation | within 2 deviations |");
+    println!("| --- | --- | --- | --- | --- |");
+}
+
+fn print_row(label: &str, c: &Calibration) {
+    println!("| {label} | {} | {:+.2} | {:.2} | {:.0} % |", c.name, c.t, c.spread_over_stated, 100.0 * c.within_two);
 }
 
 /// The deviations are calibrated and the estimates unbiased under the
@@ -167,30 +189,25 @@ fn calibration_over_seeds<
 #[test]
 #[ignore]
 fn deviations_are_calibrated_over_seeds() {
-    let with_seed = |text: String, seed: u64| text.replace("seed = 1", &format!("seed = {seed}"));
+    let whole = [(0.05, 9.95)];
     let planar = calibration_over_seeds::<P4, 7, 7, 4, 2>(
-        |seed| with_seed(planar_calibration(), seed) + PLANAR_NOISE,
+        |seed| seeded(planar_calibration(), seed) + PLANAR_NOISE,
         &PLANAR_CHANGES,
         2..130,
-        (0.05, 9.95),
-    );
+        &whole,
+    )
+    .remove(0);
     let spatial = calibration_over_seeds::<S4, 15, 14, 8, 3>(
-        |seed| with_seed(spatial_calibration(), seed) + &spatial_noise(),
+        |seed| seeded(spatial_calibration(), seed) + &spatial_noise(),
         &SPATIAL_CHANGES,
         2..50,
-        (0.05, 9.95),
-    );
-    println!("| model | parameter | mean error / its standard error | spread over seeds / stated deviation | within 2 deviations |");
-    println!("| --- | --- | --- | --- | --- |");
+        &whole,
+    )
+    .remove(0);
+    print_header("model");
     for (model, rows) in [("planar4 (128 seeds)", &planar), ("spatial4 (48 seeds)", &spatial)] {
         for c in rows.iter() {
-            println!(
-                "| {model} | {} | {:+.2} | {:.2} | {:.0} % |",
-                c.name,
-                c.t,
-                c.spread_over_stated,
-                100.0 * c.within_two
-            );
+            print_row(model, c);
         }
     }
     for c in planar.iter().chain(&spatial) {
@@ -214,34 +231,28 @@ fn deviations_are_calibrated_over_seeds() {
 /// over seeds is below 1.3 of the stated deviation and more than 85 % of
 /// the estimates lie within two. Fails on a covariance whose small-sample
 /// correction is wrong (the plain sandwich, each window's leverage not
-/// undone, was 1.6x too small with 25 windows: `identify::uncertainty`). Slow (about 45 s); the
-/// table of docs/identify.md:
+/// undone, was 1.6x too small with 25 windows: `identify::uncertainty`).
+/// Slow (about 45 s); the table of docs/identify.md:
 /// `cargo test --workspace --release --test identify -- --ignored --nocapture few_windows`.
 #[test]
 #[ignore]
 fn deviations_hold_with_few_windows() {
-    let with_seed = |text: String, seed: u64| text.replace("seed = 1", &format!("seed = {seed}"));
-    println!("| fitted on | parameter | mean error / its standard error | spread over seeds / stated deviation | within 2 deviations |");
-    println!("| --- | --- | --- | --- | --- |");
+    let windows = [(0.05, 2.25), (0.05, 4.25), (0.05, 9.95)];
+    let tables = calibration_over_seeds::<P4, 7, 7, 4, 2>(
+        |seed| seeded(planar_calibration(), seed) + PLANAR_NOISE,
+        &PLANAR_CHANGES,
+        2..66,
+        &windows,
+    );
+    print_header("fitted on");
     let mut failures = Vec::new();
-    for end in [2.25, 4.25, 9.95] {
-        let rows = calibration_over_seeds::<P4, 7, 7, 4, 2>(
-            |seed| with_seed(planar_calibration(), seed) + PLANAR_NOISE,
-            &PLANAR_CHANGES,
-            2..66,
-            (0.05, end),
-        );
-        for c in &rows {
-            println!(
-                "| 0.05-{end} s | {} | {:+.2} | {:.2} | {:.0} % |",
-                c.name,
-                c.t,
-                c.spread_over_stated,
-                100.0 * c.within_two
-            );
+    for ((start, end), rows) in windows.iter().zip(&tables) {
+        let label = format!("{start}-{end} s");
+        for c in rows {
+            print_row(&label, c);
             if c.spread_over_stated >= 1.3 || c.within_two <= 0.85 {
                 failures.push(format!(
-                    "0.05-{end} s: {}: spread {:.2}, {:.0} % within two",
+                    "{label}: {}: spread {:.2}, {:.0} % within two",
                     c.name,
                     c.spread_over_stated,
                     100.0 * c.within_two
@@ -322,19 +333,18 @@ fn study_over_noise_levels() {
         for model in ["planar4", "spatial4"] {
             let (mut errors, mut z) = (Vec::new(), Vec::new());
             for &seed in &seeds {
-                let with_seed = |text: String| text.replace("seed = 1", &format!("seed = {seed}"));
                 let noise =
                     |q: &[f64], v: &[f64]| if factor == 0.0 { String::new() } else { scaled_noise(q, v, factor) };
                 let (fitted, truth): (Vec<identify::Fitted>, Vec<f64>) = if model == "planar4" {
                     let log =
-                        flight::<P4, 7, 7, 4, 2>(&(with_seed(planar_calibration()) + &noise(&planar.0, &planar.1)));
+                        flight::<P4, 7, 7, 4, 2>(&(seeded(planar_calibration(), seed) + &noise(&planar.0, &planar.1)));
                     let out = fit::<P4, 7, 7, 4, 2>(&log, &PLANAR_CHANGES, (0.05, 9.95));
                     let p = <P4 as GeneratedModel<7, 7, 4, 2>>::Params::default();
                     let t = out.fitted.iter().map(|f| p.get(f.name).unwrap()).collect();
                     (out.fitted, t)
                 } else {
                     let log = flight::<S4, 15, 14, 8, 3>(
-                        &(with_seed(spatial_calibration()) + &noise(&spatial_q, &spatial_v)),
+                        &(seeded(spatial_calibration(), seed) + &noise(&spatial_q, &spatial_v)),
                     );
                     let out = fit::<S4, 15, 14, 8, 3>(&log, &SPATIAL_CHANGES, (0.05, 9.95));
                     let p = <S4 as GeneratedModel<15, 14, 8, 3>>::Params::default();
