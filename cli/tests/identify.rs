@@ -166,7 +166,8 @@ fn calibrate_then_estimate<
     }
     let (code, report, stderr) = am(&args);
     assert_eq!(code, 0, "{stderr}");
-    for needle in ["base_mass", "tau_t1_offset", "residual RMS", "separated by this log"] {
+    // The residual per row names the speeds, the arm's last joint among them.
+    for needle in ["base_mass", "tau_t1_offset", "residual RMS", G::VELOCITIES[NV - 1], "separated by this log"] {
         assert!(report.contains(needle), "{needle} missing from\n{report}");
     }
     let file: toml::Table = toml::from_str(&std::fs::read_to_string(&calibrated).unwrap()).unwrap();
