@@ -1,9 +1,10 @@
 //! Each estimator's column over a run's measured samples. The estimators
 //! never feed back into the flight (the controller sees the sensors, not
 //! the estimates), so they run after the simulation, each estimator a
-//! task of rayon's pool, on what each sample recorded: the measured state, the commanded
-//! input and the accelerometer. Each column is the same sequence of
-//! updates as on board, so the numbers do not depend on the threads.
+//! task of rayon's pool, on what each sample recorded: the measured
+//! state, the commanded input and the accelerometer. Each column is the
+//! same sequence of updates as on board, so the numbers do not depend on
+//! the threads.
 
 use estimator::{AnyEstimator, Estimate, ForceEstimator, GeneratedModel, Method, Model};
 
