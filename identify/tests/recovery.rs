@@ -232,7 +232,7 @@ fn deviations_are_calibrated_over_seeds() {
 /// the estimates lie within two. Fails on a covariance whose small-sample
 /// correction is wrong (the plain sandwich, each window's leverage not
 /// undone, was 1.6x too small with 25 windows: `identify::uncertainty`).
-/// Slow (about 45 s); the table of docs/identify.md:
+/// Slow (about 35 s); the table of docs/identify.md:
 /// `cargo test --workspace --release --test identify -- --ignored --nocapture few_windows`.
 #[test]
 #[ignore]
