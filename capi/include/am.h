@@ -99,7 +99,7 @@ typedef enum am_method {
 /* Static storage for am_hexa3_estimator_init: bytes (at least am_hexa3_estimator_size()) and
  * alignment (at least am_hexa3_estimator_align()), e.g.
  * static _Alignas(AM_HEXA3_ESTIMATOR_ALIGN) unsigned char storage[AM_HEXA3_ESTIMATOR_SIZE]; */
-#define AM_HEXA3_ESTIMATOR_SIZE 14400
+#define AM_HEXA3_ESTIMATOR_SIZE 19392
 #define AM_HEXA3_ESTIMATOR_ALIGN 16
 
 /* An estimator of model hexa3; opaque. */
@@ -209,7 +209,7 @@ am_status am_hexa3_estimator_init(void *storage, size_t size, am_method method, 
 /* Static storage for am_planar2_estimator_init: bytes (at least am_planar2_estimator_size()) and
  * alignment (at least am_planar2_estimator_align()), e.g.
  * static _Alignas(AM_PLANAR2_ESTIMATOR_ALIGN) unsigned char storage[AM_PLANAR2_ESTIMATOR_SIZE]; */
-#define AM_PLANAR2_ESTIMATOR_SIZE 4480
+#define AM_PLANAR2_ESTIMATOR_SIZE 6336
 #define AM_PLANAR2_ESTIMATOR_ALIGN 16
 
 /* An estimator of model planar2; opaque. */
@@ -319,7 +319,7 @@ am_status am_planar2_estimator_init(void *storage, size_t size, am_method method
 /* Static storage for am_planar4_estimator_init: bytes (at least am_planar4_estimator_size()) and
  * alignment (at least am_planar4_estimator_align()), e.g.
  * static _Alignas(AM_PLANAR4_ESTIMATOR_ALIGN) unsigned char storage[AM_PLANAR4_ESTIMATOR_SIZE]; */
-#define AM_PLANAR4_ESTIMATOR_SIZE 6336
+#define AM_PLANAR4_ESTIMATOR_SIZE 9280
 #define AM_PLANAR4_ESTIMATOR_ALIGN 16
 
 /* An estimator of model planar4; opaque. */
@@ -429,7 +429,7 @@ am_status am_planar4_estimator_init(void *storage, size_t size, am_method method
 /* Static storage for am_servo3_estimator_init: bytes (at least am_servo3_estimator_size()) and
  * alignment (at least am_servo3_estimator_align()), e.g.
  * static _Alignas(AM_SERVO3_ESTIMATOR_ALIGN) unsigned char storage[AM_SERVO3_ESTIMATOR_SIZE]; */
-#define AM_SERVO3_ESTIMATOR_SIZE 16640
+#define AM_SERVO3_ESTIMATOR_SIZE 23360
 #define AM_SERVO3_ESTIMATOR_ALIGN 16
 
 /* An estimator of model servo3; opaque. */
@@ -539,7 +539,7 @@ am_status am_servo3_estimator_init(void *storage, size_t size, am_method method,
 /* Static storage for am_spatial4_estimator_init: bytes (at least am_spatial4_estimator_size()) and
  * alignment (at least am_spatial4_estimator_align()), e.g.
  * static _Alignas(AM_SPATIAL4_ESTIMATOR_ALIGN) unsigned char storage[AM_SPATIAL4_ESTIMATOR_SIZE]; */
-#define AM_SPATIAL4_ESTIMATOR_SIZE 21632
+#define AM_SPATIAL4_ESTIMATOR_SIZE 31424
 #define AM_SPATIAL4_ESTIMATOR_ALIGN 16
 
 /* An estimator of model spatial4; opaque. */
@@ -649,7 +649,7 @@ am_status am_spatial4_estimator_init(void *storage, size_t size, am_method metho
 /* Static storage for am_tool_estimator_init: bytes (at least am_tool_estimator_size()) and
  * alignment (at least am_tool_estimator_align()), e.g.
  * static _Alignas(AM_TOOL_ESTIMATOR_ALIGN) unsigned char storage[AM_TOOL_ESTIMATOR_SIZE]; */
-#define AM_TOOL_ESTIMATOR_SIZE 6528
+#define AM_TOOL_ESTIMATOR_SIZE 9408
 #define AM_TOOL_ESTIMATOR_ALIGN 16
 
 /* An estimator of model tool; opaque. */

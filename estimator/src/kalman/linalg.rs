@@ -27,6 +27,38 @@ pub(crate) fn solve_transposed<const N: usize, const K: usize>(l: &SMatrix<f64, 
     }
 }
 
+/// Solves L L^T X = B for four right-hand sides side by side (entry i of
+/// each in `b[i]`, overwritten with X): every step is a fixed four-wide
+/// operation, which the compiler vectorises whatever the run-time number
+/// of right-hand sides that a caller splits into fours. Only L's lower
+/// triangle is read.
+pub(crate) fn solve_four<const N: usize>(l: &SMatrix<f64, N, N>, b: &mut [[f64; 4]; N]) {
+    for i in 0..N {
+        let (done, rest) = b.split_at_mut(i);
+        let mut x = rest[0];
+        for (j, d) in done.iter().enumerate() {
+            let a = l[(i, j)];
+            for k in 0..4 {
+                x[k] -= a * d[k];
+            }
+        }
+        let inv = 1.0 / l[(i, i)];
+        rest[0] = x.map(|v| v * inv);
+    }
+    for i in (0..N).rev() {
+        let (head, later) = b.split_at_mut(i + 1);
+        let mut x = head[i];
+        for (k, d) in later.iter().enumerate() {
+            let a = l[(i + 1 + k, i)];
+            for m in 0..4 {
+                x[m] -= a * d[m];
+            }
+        }
+        let inv = 1.0 / l[(i, i)];
+        head[i] = x.map(|v| v * inv);
+    }
+}
+
 /// y += a x on slices of one length: the loop the compiler vectorises,
 /// where nalgebra's generic axpy on a view keeps its bounds checks
 /// (y + (-a) x and y - a x round alike, so results are unchanged).
@@ -173,6 +205,19 @@ mod tests {
         let a = Matrix3::new(0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0);
         let inv = Lu::new(a).inverse();
         assert!((a * inv - Matrix3::identity()).abs().max() < 1e-15, "{}", a * inv);
+    }
+
+    #[test]
+    fn solve_four_solves_each_right_hand_side() {
+        let a = Matrix3::new(4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0);
+        let l = a.cholesky().unwrap().l();
+        let b = [[1.0, 2.0, 0.0, -3.0], [-1.0, 0.5, 0.0, 1.0], [0.25, 0.0, 0.0, 2.0]];
+        let mut x = b;
+        solve_four(&l, &mut x);
+        for k in 0..4 {
+            let (xk, bk) = (Vector3::new(x[0][k], x[1][k], x[2][k]), Vector3::new(b[0][k], b[1][k], b[2][k]));
+            assert!((a * xk - bk).norm() < 1e-14, "right-hand side {k}");
+        }
     }
 
     #[test]

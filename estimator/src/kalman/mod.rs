@@ -114,7 +114,14 @@ pub struct KalmanEstimator<
     model: Model<G, NQ, NV, NU, NF>,
     settings: KalmanSettings<NV>,
     work: G::FilterWork,
-    state: Option<State<NQ, NV, NU, NF, NX>>,
+    state: Option<State<NQ, NV, NU, NF>>,
+    /// The covariance of the error state after the last sample, and the
+    /// buffer the next sample's prediction is written into: a step
+    /// propagates from `covariance[current]` into the other and flips
+    /// `current` only when it takes the sample, so a refused sample leaves
+    /// the filter as it was without a 9.8 kB copy per step (spatial4).
+    covariance: [SMatrix<f64, NX, NX>; 2],
+    current: usize,
     clock: Clock,
     restarts: usize,
     estimate: Estimate<NF>,
@@ -126,10 +133,16 @@ pub struct KalmanEstimator<
 pub(crate) struct Prediction<'a, const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
     /// The predicted nominal state at the sample.
     pub(crate) x: Nominal<NQ, NV, NF>,
+    /// The process model's linearisation over the interval.
+    pub(crate) lin: &'a process::Linearization<NV, NF>,
     /// The transition of the interval.
     pub(crate) transition: &'a process::Transition<NX>,
-    /// The covariance after the previous sample's update (P+).
-    pub(crate) prior: &'a SMatrix<f64, NX, NX>,
+    /// The interval's diagonal process noise Q (the force's at the jump
+    /// rate when `jump`)...
+    pub(crate) noise: &'a SVector<f64, NX>,
+    /// ... and a servo's dense noise on the speeds' block: P- = Phi (P+ +
+    /// Q + E) Phi^T.
+    pub(crate) servo: Option<&'a SMatrix<f64, NV, NV>>,
     /// The predicted covariance (P-).
     pub(crate) covariance: &'a SMatrix<f64, NX, NX>,
     /// Whether the force took the jump rate over this interval: a detected
@@ -210,6 +223,8 @@ impl<
             settings,
             work: G::FilterWork::default(),
             state: None,
+            covariance: [SMatrix::zeros(); 2],
+            current: 0,
             clock: Clock::default(),
             restarts: 0,
             estimate: Estimate::zero(),
@@ -248,33 +263,38 @@ impl<
         self.restarts
     }
 
+    /// The covariance after the last sample, if there was one.
+    fn covariance(&self) -> Option<&SMatrix<f64, NX, NX>> {
+        self.state.as_ref().map(|_| &self.covariance[self.current])
+    }
+
     /// The estimated thrust-scale factor s (1 before the first sample).
     pub fn thrust_scale(&self) -> f64 {
-        self.state.map_or(1.0, |s| s.x.s)
+        self.state.as_ref().map_or(1.0, |s| s.x.s)
     }
 
     /// The standard deviation of the thrust-scale estimate (0 when it is
     /// not estimated, infinite before the first sample).
     pub fn thrust_scale_std(&self) -> f64 {
-        self.state.map_or(f64::INFINITY, |s| ComplexField::sqrt(s.p[(Self::IS, Self::IS)]))
+        self.covariance().map_or(f64::INFINITY, |p| ComplexField::sqrt(p[(Self::IS, Self::IS)]))
     }
 
     /// The estimated accelerometer bias [m/s^2] (dim NF).
     pub fn accelerometer_bias(&self) -> SVector<f64, NF> {
-        self.state.map_or(SVector::zeros(), |s| s.x.b)
+        self.state.as_ref().map_or(SVector::zeros(), |s| s.x.b)
     }
 
     /// Standard deviation of each force component [N].
     pub fn force_std(&self) -> SVector<f64, NF> {
-        match &self.state {
-            Some(s) => SVector::from_fn(|i, _| ComplexField::sqrt(s.p[(Self::IF + i, Self::IF + i)])),
+        match self.covariance() {
+            Some(p) => SVector::from_fn(|i, _| ComplexField::sqrt(p[(Self::IF + i, Self::IF + i)])),
             None => SVector::repeat(f64::INFINITY),
         }
     }
 
     /// The estimated state (q, v) after the last sample.
     pub fn state(&self) -> Option<(SVector<f64, NQ>, SVector<f64, NV>)> {
-        self.state.map(|s| (s.x.q, s.x.v))
+        self.state.as_ref().map(|s| (s.x.q, s.x.v))
     }
 
     /// Feeds sample k without an accelerometer reading; see [`Self::update_with_accelerometer`].
@@ -331,10 +351,10 @@ impl<
     /// estimate (tangent components) now: what a silent channel's growing
     /// uncertainty looks like (infinite before the first sample).
     pub fn state_std(&self) -> (SVector<f64, NV>, SVector<f64, NV>) {
-        match &self.state {
-            Some(s) => (
-                SVector::from_fn(|i, _| ComplexField::sqrt(s.p[(i, i)])),
-                SVector::from_fn(|i, _| ComplexField::sqrt(s.p[(Self::IV + i, Self::IV + i)])),
+        match self.covariance() {
+            Some(p) => (
+                SVector::from_fn(|i, _| ComplexField::sqrt(p[(i, i)])),
+                SVector::from_fn(|i, _| ComplexField::sqrt(p[(Self::IV + i, Self::IV + i)])),
             ),
             None => (SVector::repeat(f64::INFINITY), SVector::repeat(f64::INFINITY)),
         }
@@ -368,7 +388,7 @@ impl<
             }
         };
         let (Tick::Next(dt), Some(prev)) = (tick, self.state.as_ref()) else {
-            self.state = Some(self.initial(&q, v, u));
+            self.initialize(&q, v, u);
             self.restarts += usize::from(tick == Tick::Restart);
             self.clock.accept(t);
             return Ok(None);
@@ -398,27 +418,24 @@ impl<
             v: prev.x.v + delta.fixed_rows::<NV>(Self::IV),
             ..prev.x
         };
-        let noise =
-            process::process_noise::<NV, NF, NX>(&self.settings, fresh.accelerometer_channel, &G::ESTIMATE_ROWS);
+        // The interval's diagonal process noise, the force's raised to the
+        // jump rate below when an impact is detected.
+        let mut noise =
+            process::process_noise::<NV, NF, NX>(&self.settings, fresh.accelerometer_channel, &G::ESTIMATE_ROWS) * dt;
         // A servo's noise is dense over the speeds (the arm's reaction): it
         // joins P before the transition, like the diagonal noise does.
-        let servo_prior = G::STRUCTURE.has_servos().then(|| {
-            let mut p = prev.p;
-            let e = process::servo_noise(&self.settings, &lin, &G::ESTIMATE_ROWS, dt);
+        let [first, second] = &mut self.covariance;
+        let (prev_p, predicted) = if self.current == 0 { (&*first, second) } else { (&*second, first) };
+        let servo =
+            G::STRUCTURE.has_servos().then(|| process::servo_noise(&self.settings, &lin, &G::ESTIMATE_ROWS, dt));
+        let servo_prior = servo.map(|e| {
+            let mut p = *prev_p;
             let block = p.fixed_view::<NV, NV>(Self::IV, Self::IV) + e;
             p.fixed_view_mut::<NV, NV>(Self::IV, Self::IV).copy_from(&block);
             p
         });
-        let prior = servo_prior.as_ref().unwrap_or(&prev.p);
-        let mut predicted = prev.p;
-        let propagate = |force_rate: f64, predicted: &mut SMatrix<f64, NX, NX>| {
-            let mut q = noise * dt;
-            for k in 0..NF {
-                q[Self::IF + k] += force_rate * force_rate * dt;
-            }
-            process::propagate_covariance::<NV, NF, NX>(&transition, prior, &q, predicted);
-        };
-        propagate(0.0, &mut predicted);
+        let prior = servo_prior.as_ref().unwrap_or(prev_p);
+        process::propagate_covariance::<NV, NF, NX>(&transition, prior, &noise, predicted);
         let dq = crate::manifold::difference::<G, NQ, NV, NU, NF>(&x.q, &q);
         // A force that jumps (an impact, a release) shows as innovations far
         // outside the prediction's covariance on every channel at once: then
@@ -427,7 +444,7 @@ impl<
         // at once instead of at the random walk's pace.
         // A sample that measures no arm channel (an IMU reading between two
         // encoder readings) says nothing about a jump: the counts stay.
-        let arm_nis = self.mean_nis(&predicted, &dq, &(v - x.v), fresh);
+        let arm_nis = Self::mean_nis(&self.settings, predicted, &dq, &(v - x.v), fresh);
         let calm = match arm_nis {
             Some(nis) if nis < JUMP_CALM_NIS => prev.calm + 1,
             Some(_) => 0,
@@ -438,7 +455,11 @@ impl<
         let in_event = prev.event > 0 && prev.event < JUMP_EVENT_SAMPLES;
         let jump = self.settings.jump_force_rate > 0.0 && arm_nis > self.settings.jump_nis && (starts || in_event);
         if jump {
-            propagate(self.settings.jump_force_rate, &mut predicted);
+            let rate = self.settings.jump_force_rate;
+            for k in 0..NF {
+                noise[Self::IF + k] += rate * rate * dt;
+            }
+            process::propagate_covariance::<NV, NF, NX>(&transition, prior, &noise, predicted);
         }
         let event = if !fresh.any_state() {
             prev.event
@@ -449,8 +470,16 @@ impl<
         } else {
             0
         };
-        recorder
-            .predicted(t, &Prediction { x, transition: &transition, prior: &prev.p, covariance: &predicted, jump })?;
+        let prediction = Prediction {
+            x,
+            lin: &lin,
+            transition: &transition,
+            noise: &noise,
+            servo: servo.as_ref(),
+            covariance: predicted,
+            jump,
+        };
+        recorder.predicted(t, &prediction)?;
         let prev_streak = prev.streak;
 
         // Update, one channel at a time, with the correction dx accumulated
@@ -462,7 +491,7 @@ impl<
         for i in 0..NV {
             let sigma = self.settings.sigma_q[i];
             if sigma.is_finite() && fresh.q[i] {
-                nis_sum += update::unit_update(&mut predicted, &mut dx, i, dq[i], sigma * sigma);
+                nis_sum += update::unit_update(predicted, &mut dx, i, dq[i], sigma * sigma);
                 channels += 1;
             }
         }
@@ -470,11 +499,11 @@ impl<
             let sigma = self.settings.sigma_v[i];
             if sigma.is_finite() && fresh.v[i] {
                 let residual = v[i] - x.v[i];
-                nis_sum += update::unit_update(&mut predicted, &mut dx, Self::IV + i, residual, sigma * sigma);
+                nis_sum += update::unit_update(predicted, &mut dx, Self::IV + i, residual, sigma * sigma);
                 channels += 1;
             }
         }
-        linalg::mirror_upper(&mut predicted);
+        linalg::mirror_upper(predicted);
         if let (Some(a), Some(sigma)) = (acc, self.settings.sigma_acc) {
             let at =
                 process::linearize::<G, NQ, NV, NU, NF, NX>(&self.model, &mut self.work, &x.q, &x.v, u, &x.f, x.s)?;
@@ -483,12 +512,12 @@ impl<
                 let row = rows.row(k).transpose();
                 let residual = a[k] - h[k] - row.dot(&dx);
                 let r = sigma * sigma + fresh.accelerometer_extra_variance.max(0.0);
-                nis_sum += update::dense_update(&mut predicted, &mut dx, &row, residual, r);
+                nis_sum += update::dense_update(predicted, &mut dx, &row, residual, r);
                 channels += 1;
             }
-            linalg::symmetrize(&mut predicted);
+            linalg::symmetrize(predicted);
         }
-        if !linalg::all_finite(&predicted) || (0..NX).any(|i| predicted[(i, i)] < 0.0) {
+        if !linalg::all_finite(predicted) || (0..NX).any(|i| predicted[(i, i)] < 0.0) {
             return Err(Error::FilterDiverged { at: t });
         }
 
@@ -504,16 +533,19 @@ impl<
         if streak >= DIVERGENCE_SAMPLES {
             return Err(Error::FilterDiverged { at: t });
         }
-        let estimate = self.estimate_of(&x.f, &predicted, &lin.j_ee);
-        self.state = Some(State { x, p: predicted, u: *u, streak, calm, event });
+        let estimate = Self::estimate_of(&self.model, &x.f, predicted, &lin.j_ee);
+        self.state = Some(State { x, u: *u, streak, calm, event });
+        self.current = 1 - self.current;
         self.clock.accept(t);
         self.estimate = estimate;
         Ok(Some(&self.estimate))
     }
 
-    fn initial(&self, q: &SVector<f64, NQ>, v: &SVector<f64, NV>, u: &SVector<f64, NU>) -> State<NQ, NV, NU, NF, NX> {
+    /// Starts the filter at the measured q and v, with its prior covariance.
+    fn initialize(&mut self, q: &SVector<f64, NQ>, v: &SVector<f64, NV>, u: &SVector<f64, NU>) {
         let s = &self.settings;
-        let mut p = SMatrix::<f64, NX, NX>::zeros();
+        let p = &mut self.covariance[self.current];
+        p.fill(0.0);
         // Unmeasured components start with a wide prior (1 m, 1 rad; 1 m/s, 1 rad/s).
         let variance = |sigma: f64| if sigma.is_finite() { sigma * sigma } else { 1.0 };
         for i in 0..NV {
@@ -530,7 +562,7 @@ impl<
             p[(Self::IS, Self::IS)] = s.initial_thrust_scale_std * s.initial_thrust_scale_std;
         }
         let x = Nominal { q: *q, v: *v, f: SVector::zeros(), s: 1.0, b: SVector::zeros() };
-        State { x, p, u: *u, streak: 0, calm: 0, event: 0 }
+        self.state = Some(State { x, u: *u, streak: 0, calm: 0, event: 0 });
     }
 
     /// The mean over the measured joint channels (q and v of the arm) of
@@ -538,7 +570,7 @@ impl<
     /// The arm's channels only: an end-effector impact shakes the joints,
     /// while a thrust-model error (a rotor lag) shows in the base's.
     fn mean_nis(
-        &self,
+        settings: &KalmanSettings<NV>,
         p: &SMatrix<f64, NX, NX>,
         dq: &SVector<f64, NV>,
         dv: &SVector<f64, NV>,
@@ -546,10 +578,9 @@ impl<
     ) -> Option<f64> {
         let (mut sum, mut n, mut configured) = (0.0, 0usize, 0usize);
         for i in G::BASE_VELOCITIES..NV {
-            for (sigma, residual, index, now) in [
-                (self.settings.sigma_q[i], dq[i], i, fresh.q[i]),
-                (self.settings.sigma_v[i], dv[i], Self::IV + i, fresh.v[i]),
-            ] {
+            for (sigma, residual, index, now) in
+                [(settings.sigma_q[i], dq[i], i, fresh.q[i]), (settings.sigma_v[i], dv[i], Self::IV + i, fresh.v[i])]
+            {
                 if sigma.is_finite() {
                     configured += 1;
                     if now {
@@ -566,14 +597,19 @@ impl<
         }
     }
 
-    fn estimate_of(&self, f: &SVector<f64, NF>, p: &SMatrix<f64, NX, NX>, j_ee: &SMatrix<f64, NF, NV>) -> Estimate<NF> {
+    fn estimate_of(
+        model: &Model<G, NQ, NV, NU, NF>,
+        f: &SVector<f64, NF>,
+        p: &SMatrix<f64, NX, NX>,
+        j_ee: &SMatrix<f64, NF, NV>,
+    ) -> Estimate<NF> {
         let (gram_values, _) = symmetric_eigen(j_ee * j_ee.transpose());
         let lambda_min = gram_values.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
         // A force direction is resolved when its posterior standard deviation
         // is within the model's stated force noise.
         let p_ff: SMatrix<f64, NF, NF> = p.fixed_view::<NF, NF>(Self::IF, Self::IF).into_owned();
         let (variances, _) = symmetric_eigen(p_ff);
-        let limit = self.model.resolution().force_noise;
+        let limit = model.resolution().force_noise;
         let rank = variances.iter().filter(|&&var| var <= limit * limit).count();
         Estimate { force: *f, lambda_min, rank }
     }
@@ -581,7 +617,7 @@ impl<
     /// The nominal state after the last sample (the smoother's filtered pass).
     #[cfg(feature = "std")]
     pub(crate) fn nominal(&self) -> Option<Nominal<NQ, NV, NF>> {
-        self.state.map(|s| s.x)
+        self.state.as_ref().map(|s| s.x)
     }
 }
 

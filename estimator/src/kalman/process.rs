@@ -117,8 +117,9 @@ pub(crate) struct Transition<const NX: usize> {
     pub(crate) phi: SMatrix<f64, NX, NX>,
     /// The interval [s].
     dt: f64,
-    /// A^-1's attitude block on a spatial base (rows 3..6 of q), the
-    /// identity elsewhere.
+    /// A's attitude block on a spatial base (rows 3..6 of q), the identity
+    /// elsewhere, and its inverse.
+    a3: Option<Matrix3<f64>>,
     a3_inv: Option<Matrix3<f64>>,
 }
 
@@ -172,20 +173,29 @@ impl<const NX: usize> Transition<NX> {
         Halves { phi_v, xt, yt }
     }
 
-    /// P Phi^T for a symmetric P (the smoother's gain is its transposed
-    /// solve), from [`Transition::halves`]: its columns are X^T's, Y^T's,
-    /// then P's own (Phi is the identity on f, s and b). A third of the
-    /// multiplications of the dense product on spatial4.
-    pub(crate) fn p_phi_transposed<const NV: usize, const NF: usize>(
+    /// Phi^-1 = I - dt F, the matrix the linearly implicit step solves
+    /// with, so no inversion: q rows [A, -dt I, 0], v rows [-dt F_vq,
+    /// I - dt F_vv, -dt F_v(f, s), 0], the identity's on f, s and b (`lin`
+    /// the linearisation this transition was formed from).
+    pub(crate) fn inverse<const NV: usize, const NF: usize>(
         &self,
-        p: &SMatrix<f64, NX, NX>,
+        lin: &Linearization<NV, NF>,
     ) -> SMatrix<f64, NX, NX> {
-        let Halves { xt, yt, .. } = self.halves::<NV, NF>(p, None);
-        let mut out = *p;
-        for (c, column) in out.data.0.iter_mut().take(2 * NV).enumerate() {
-            *column = if c < NV { xt.data.0[c] } else { yt.data.0[c - NV] };
+        let dt = self.dt;
+        let (iv, i_f, is) = (Layout::<NV, NF>::V, Layout::<NV, NF>::F, Layout::<NV, NF>::S);
+        let mut inverse = SMatrix::<f64, NX, NX>::identity();
+        for i in 0..NV {
+            inverse[(i, iv + i)] = -dt;
         }
-        out
+        if let Some(a) = self.a3 {
+            inverse.fixed_view_mut::<3, 3>(3, 3).copy_from(&a);
+        }
+        inverse.fixed_view_mut::<NV, NV>(iv, 0).copy_from(&(lin.f_vq * -dt));
+        let vv = SMatrix::<f64, NV, NV>::identity() - lin.f_vv * dt;
+        inverse.fixed_view_mut::<NV, NV>(iv, iv).copy_from(&vv);
+        inverse.fixed_view_mut::<NV, NF>(iv, i_f).copy_from(&(lin.f_vf * -dt));
+        inverse.fixed_view_mut::<NV, 1>(iv, is).copy_from(&(lin.f_vs * -dt));
+        inverse
     }
 }
 
@@ -210,15 +220,16 @@ pub(crate) fn transition<const NV: usize, const NF: usize, const NX: usize>(
 ) -> Transition<NX> {
     // A^-1 is the identity but for a spatial base's attitude block: apply
     // that 3 x 3 block alone instead of NV x NV products.
-    let a3_inv = if spatial {
+    let a3 = if spatial {
         // The attitude error follows dtheta' = -w x dtheta + dw, w the body
         // rate at speed indices 3..6.
         let w = Vector3::new(v[3], v[4], v[5]) * dt;
         let a = Matrix3::new(1.0, -w[2], w[1], w[2], 1.0, -w[0], -w[1], w[0], 1.0);
-        Some(a.try_inverse().unwrap_or_else(Matrix3::identity))
+        Some(a)
     } else {
         None
     };
+    let a3_inv = a3.map(|a| a.try_inverse().unwrap_or_else(Matrix3::identity));
     let mut f_vq_a = lin.f_vq;
     if let Some(a) = a3_inv {
         let columns = f_vq_a.fixed_columns::<3>(3) * a;
@@ -246,7 +257,7 @@ pub(crate) fn transition<const NV: usize, const NF: usize, const NX: usize>(
     phi.fixed_view_mut::<NV, NV>(iv, iv).copy_from(&w);
     phi.fixed_view_mut::<NV, NF>(iv, i_f).copy_from(&phi_vf);
     phi.fixed_view_mut::<NV, 1>(iv, is).copy_from(&phi_vs);
-    Transition { phi, dt, a3_inv }
+    Transition { phi, dt, a3, a3_inv }
 }
 
 /// P- = Phi (P + Q) Phi^T (Q the diagonal process noise over the
@@ -356,11 +367,11 @@ pub(crate) fn servo_noise<const NV: usize, const NF: usize>(
 
 #[cfg(test)]
 mod tests {
-    //! The structured propagation and the smoother's P Phi^T against the
-    //! products they stand for: a wrong block (the attitude's A^-1 on the
-    //! wrong side, a transposed coupling, the noise on the wrong rows, a
-    //! column of Phi_v left out) shows as a difference from Phi (P + Q)
-    //! Phi^T and P Phi^T formed densely.
+    //! The structured propagation and Phi^-1 against what they stand for:
+    //! a wrong block (the attitude's A^-1 on the wrong side, a transposed
+    //! coupling, the noise on the wrong rows, a column of Phi_v left out, a
+    //! sign of dt F) shows as a difference from Phi (P + Q) Phi^T formed
+    //! densely, or in Phi^-1 Phi - I.
     use super::*;
 
     fn check<const NV: usize, const NF: usize, const NX: usize>(spatial: bool) {
@@ -389,10 +400,9 @@ mod tests {
         let error = (out - dense).abs().max() / dense.abs().max();
         assert!(error < 1e-14, "relative error {error:e}");
         assert!((out - out.transpose()).abs().max() <= 1e-15 * dense.abs().max());
-        // The smoother's P Phi^T, from the same structure.
-        let dense = p * transition.phi.transpose();
-        let error = (transition.p_phi_transposed::<NV, NF>(&p) - dense).abs().max() / dense.abs().max();
-        assert!(error < 1e-14, "P Phi^T: relative error {error:e}");
+        // Phi^-1 from F's blocks, against the LU-formed Phi.
+        let error = (transition.inverse(&lin) * transition.phi - SMatrix::<f64, NX, NX>::identity()).abs().max();
+        assert!(error < 1e-13, "Phi^-1 Phi - I: {error:e}");
     }
 
     #[test]

@@ -3,7 +3,8 @@
 //!
 //! Forward, the filter runs as on the flight path; a recorder keeps, per
 //! sample, its prediction x-_k and the smoother gain of the sample before,
-//! C_{k-1} = P+_{k-1} Phi^T (P-_k)^-1 (a Cholesky solve, no inverse).
+//! C_{k-1} = P+_{k-1} Phi^T (P-_k)^-1, formed as Phi^-1 - Q Phi^T (P-_k)^-1
+//! (a Cholesky solve for the rows with process noise, no inverse).
 //! Backward, from the last sample, x^s_k = x+_k (+) C_k (x^s_{k+1} (-) x-_{k+1}),
 //! differences taken in the error state (the attitude as a rotation vector).
 //! The smoothed force at a sample uses the samples after it too: no lag at
@@ -27,7 +28,7 @@ use std::vec::Vec;
 use nalgebra::{SMatrix, SVector};
 
 use super::fixed_lag::{FixedLag, FixedLagSmoother};
-use super::linalg::solve_transposed;
+use super::linalg::{axpy, solve_four};
 use super::state::Nominal;
 use super::{KalmanEstimator, KalmanFilter, KalmanSettings, Prediction, Recorder};
 use crate::{Error, Estimate, GeneratedModel, Model};
@@ -108,12 +109,43 @@ impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Step<NQ
             return *filtered;
         }
         let d: SVector<f64, NX> = next.minus::<G, NU, NX>(&self.predicted);
-        // Into a vector of its own: `self.gain * d` would copy the gain (9.8
-        // kB for spatial4) at every backward step.
-        let mut correction = SVector::<f64, NX>::zeros();
-        self.gain.mul_to(&d, &mut correction);
-        filtered.plus::<G, NU, NX>(&correction)
+        filtered.plus::<G, NU, NX>(&correction::<NV, NX>(&self.gain, &d, G::QUATERNION.is_some()))
     }
+}
+
+/// C d for a gain from [`gain`], whose q rows are Phi^-1's, [A, -dt I, 0]
+/// (A the identity but for a spatial base's attitude block): those rows
+/// take two or five products each, the others a dense product down the
+/// columns' lower parts (40 % fewer multiplications than C d on spatial4).
+fn correction<const NV: usize, const NX: usize>(
+    gain: &SMatrix<f64, NX, NX>,
+    d: &SVector<f64, NX>,
+    spatial: bool,
+) -> SVector<f64, NX> {
+    let mut c = SVector::<f64, NX>::zeros();
+    let rest = &mut c.as_mut_slice()[NV..];
+    // Four columns per pass over the accumulator, a quarter of its loads
+    // and stores.
+    let mut columns = gain.data.0.chunks_exact(4);
+    let mut ds = d.as_slice().chunks_exact(4);
+    for (four, dj) in (&mut columns).zip(&mut ds) {
+        let (a, b, e, f) = (&four[0][NV..], &four[1][NV..], &four[2][NV..], &four[3][NV..]);
+        for (r, y) in rest.iter_mut().enumerate() {
+            *y += dj[0] * a[r] + dj[1] * b[r] + dj[2] * e[r] + dj[3] * f[r];
+        }
+    }
+    for (column, &dj) in columns.remainder().iter().zip(ds.remainder()) {
+        axpy(rest, dj, &column[NV..]);
+    }
+    for i in 0..NV {
+        c[i] = gain[(i, i)] * d[i] + gain[(i, NV + i)] * d[NV + i];
+    }
+    if spatial {
+        for i in 3..6 {
+            c[i] = (3..6).map(|j| gain[(i, j)] * d[j]).sum::<f64>() + gain[(i, NV + i)] * d[NV + i];
+        }
+    }
+    c
 }
 
 /// Records the gain of every prediction the filter makes.
@@ -125,25 +157,68 @@ impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Recorde
     for GainRecorder<NQ, NV, NF, NX>
 {
     fn predicted(&mut self, t: f64, prediction: &Prediction<'_, NQ, NV, NF, NX>) -> Result<(), Error> {
-        // C^T = (P-)^-1 (Phi P+), so C is the transposed solve of
-        // (Phi P+)^T = P+ Phi^T.
-        let mut gain = prediction.transition.p_phi_transposed::<NV, NF>(prediction.prior);
-        // States held fixed (the thrust scale when not estimated, the bias
-        // without an accelerometer) have zero variance: their rows of the
-        // gain are zero, so solve with a unit there.
-        let mut definite = *prediction.covariance;
-        for i in 0..NX {
-            if definite[(i, i)] == 0.0 {
-                definite[(i, i)] = 1.0;
-            }
-        }
-        match definite.cholesky() {
-            Some(c) => solve_transposed(&c.l(), &mut gain),
-            None => return Err(Error::FilterDiverged { at: t }),
-        }
+        let gain = gain(prediction).ok_or(Error::FilterDiverged { at: t })?;
         self.step = Some(Step { predicted: prediction.x, gain, jump: prediction.jump });
         Ok(())
     }
+}
+
+/// The smoother gain C = P+ Phi^T (P-)^-1 of a prediction (`None` when P-
+/// is not positive definite). P- = Phi (P+ + Q) Phi^T, Q the interval's
+/// process noise (with a servo's block on the speeds), so
+/// C = Phi^-1 - Q Phi^T (P-)^-1: Phi^-1 = I - dt F is at hand, and Q's
+/// rows are zero but for the speeds, the force and the thrust scale (and
+/// the bias with an accelerometer), so only those rows of Phi^T (P-)^-1
+/// are solved for (18 of spatial4's 35 right-hand sides instead of P+
+/// Phi^T's 35, and P+ is not needed).
+pub(super) fn gain<const NQ: usize, const NV: usize, const NF: usize, const NX: usize>(
+    prediction: &Prediction<'_, NQ, NV, NF, NX>,
+) -> Option<SMatrix<f64, NX, NX>> {
+    let (phi, noise) = (&prediction.transition.phi, prediction.noise);
+    // The rows with process noise, ascending (a servo's block: every speed).
+    let mut rows = [0usize; NX];
+    let mut m = 0;
+    for i in NV..NX {
+        if noise[i] != 0.0 || (prediction.servo.is_some() && i < 2 * NV) {
+            rows[m] = i;
+            m += 1;
+        }
+    }
+    // States held fixed (the thrust scale when not estimated, the bias
+    // without an accelerometer) have zero variance and no noise: a unit
+    // there leaves their rows of the gain as Phi^-1's, which the backward
+    // step multiplies by their zero difference.
+    let mut definite = *prediction.covariance;
+    for i in 0..NX {
+        if definite[(i, i)] == 0.0 {
+            definite[(i, i)] = 1.0;
+        }
+    }
+    let cholesky = definite.cholesky()?;
+    let l = cholesky.l_dirty();
+    let mut gain = prediction.transition.inverse(prediction.lin);
+    // Four rows at a time: (P-)^-1 Phi e_i for each, then subtracted with
+    // its noise from the gain's row i (a servo's block: from every speed's).
+    for group in rows[..m].chunks(4) {
+        let mut x = [[0.0; 4]; NX];
+        for (c, entry) in x.iter_mut().enumerate() {
+            for (k, &i) in group.iter().enumerate() {
+                entry[k] = phi[(c, i)];
+            }
+        }
+        solve_four(l, &mut x);
+        for (column, solved) in gain.data.0.iter_mut().zip(&x) {
+            for (k, &i) in group.iter().enumerate() {
+                column[i] -= noise[i] * solved[k];
+                if let Some(e) = prediction.servo.filter(|_| i < 2 * NV) {
+                    for a in 0..NV {
+                        column[NV + a] -= e[(a, i - NV)] * solved[k];
+                    }
+                }
+            }
+        }
+    }
+    Some(gain)
 }
 
 /// The offline smoother of a model's Kalman filter (std only): what
@@ -298,4 +373,92 @@ fn smooth<
         _ => None,
     }));
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    //! The gain formed as Phi^-1 - Q Phi^T (P-)^-1 against the textbook
+    //! P+ Phi^T (P-)^-1 with a dense inverse, applied to a difference by
+    //! the backward step's structured product: a noise row left out of the
+    //! solved set, a q row of the gain that is not Phi^-1's (the attitude
+    //! block), a servo block left out or put on the wrong rows,
+    //! or a sign of dt F in Phi^-1 shows as a difference. A state held
+    //! fixed (zero variance, no noise) is where the two differ by design:
+    //! only its row and column, which the backward step multiplies by its
+    //! zero difference, so the products with such a difference must agree.
+    use super::*;
+    use crate::kalman::process::{propagate_covariance, transition, Linearization};
+    use crate::kalman::state::Layout;
+
+    fn check<const NV: usize, const NF: usize, const NX: usize>(spatial: bool, servo: bool) {
+        let mut seed = 3u64;
+        let mut uniform = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let lin = Linearization::<NV, NF> {
+            vd: SVector::zeros(),
+            f_vq: SMatrix::from_fn(|_, _| 50.0 * uniform()),
+            f_vv: SMatrix::from_fn(|_, _| 200.0 * uniform()),
+            f_vf: SMatrix::from_fn(|_, _| 10.0 * uniform()),
+            f_vs: SVector::from_fn(|_, _| 5.0 * uniform()),
+            j_ee: SMatrix::zeros(),
+            servo_directions: SMatrix::zeros(),
+        };
+        let v = SVector::<f64, NV>::from_fn(|_, _| 3.0 * uniform());
+        let dt = 1e-3;
+        let transition = transition::<NV, NF, NX>(&lin, &v, dt, spatial);
+        // The bias held fixed (no accelerometer): zero variance, no noise.
+        let fixed = Layout::<NV, NF>::B;
+        let root = SMatrix::<f64, NX, NX>::from_fn(|i, j| if i >= fixed || j >= fixed { 0.0 } else { uniform() });
+        let prior = root * root.transpose() + SMatrix::from_fn(|i, j| if i == j && i < fixed { 1e-3 } else { 0.0 });
+        let noise =
+            SVector::<f64, NX>::from_fn(|i, _| if (NV..fixed).contains(&i) { 1e-2 * uniform().abs() } else { 0.0 });
+        let e = servo.then(|| {
+            let g = SMatrix::<f64, NV, 2>::from_fn(|_, _| uniform());
+            g * g.transpose() * 1e-3
+        });
+        let mut with_servo = prior;
+        if let Some(e) = e {
+            let block = with_servo.fixed_view::<NV, NV>(NV, NV) + e;
+            with_servo.fixed_view_mut::<NV, NV>(NV, NV).copy_from(&block);
+        }
+        let mut predicted = SMatrix::<f64, NX, NX>::zeros();
+        propagate_covariance::<NV, NF, NX>(&transition, &with_servo, &noise, &mut predicted);
+        let prediction = Prediction {
+            x: Nominal {
+                q: SVector::<f64, NV>::zeros(),
+                v: SVector::zeros(),
+                f: SVector::zeros(),
+                s: 1.0,
+                b: SVector::zeros(),
+            },
+            lin: &lin,
+            transition: &transition,
+            noise: &noise,
+            servo: e.as_ref(),
+            covariance: &predicted,
+            jump: false,
+        };
+        let ours = gain(&prediction).unwrap();
+        let mut definite = predicted;
+        for i in fixed..NX {
+            definite[(i, i)] = 1.0;
+        }
+        let textbook = prior * transition.phi.transpose() * definite.try_inverse().unwrap();
+        for _ in 0..4 {
+            let d = SVector::<f64, NX>::from_fn(|i, _| if i >= fixed { 0.0 } else { uniform() });
+            let (a, b) = (correction::<NV, NX>(&ours, &d, spatial), textbook * d);
+            let error = (a - b).abs().max() / b.abs().max();
+            assert!(error < 1e-11, "spatial {spatial}, servo {servo}: relative error {error:e}");
+        }
+    }
+
+    #[test]
+    fn the_gain_is_p_phi_transposed_over_the_prediction() {
+        check::<5, 2, 15>(false, false);
+        check::<5, 2, 15>(false, true);
+        check::<8, 3, 23>(true, false);
+        check::<8, 3, 23>(true, true);
+    }
 }

@@ -1,10 +1,10 @@
 //! The filter's state: the nominal estimate (q, v, f, s, b), its error
-//! state of dimension NX = 2 NV + 2 NF + 1 with the covariance P, and the
+//! state of dimension NX = 2 NV + 2 NF + 1 (its covariance P is the filter's), and the
 //! two operations that join them, x (+) dx and x (-) y (Pinocchio's
 //! `integrate` and `difference`, extended to the force, the thrust scale
 //! and the bias).
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 
 use crate::GeneratedModel;
 
@@ -78,12 +78,11 @@ impl<const NQ: usize, const NV: usize, const NF: usize> Nominal<NQ, NV, NF> {
     }
 }
 
-/// Everything the filter carries from one sample to the next.
+/// Everything the filter carries from one sample to the next but the
+/// covariance, which the filter double-buffers.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct State<const NQ: usize, const NV: usize, const NU: usize, const NF: usize, const NX: usize> {
+pub(crate) struct State<const NQ: usize, const NV: usize, const NU: usize, const NF: usize> {
     pub(crate) x: Nominal<NQ, NV, NF>,
-    /// Covariance of the error state.
-    pub(crate) p: SMatrix<f64, NX, NX>,
     /// The input applied from t on.
     pub(crate) u: SVector<f64, NU>,
     /// Samples in a row with a mean NIS above [`super::DIVERGENCE_NIS`].
