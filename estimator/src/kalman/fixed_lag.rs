@@ -22,7 +22,7 @@
 
 use std::collections::VecDeque;
 
-use nalgebra::SVector;
+use nalgebra::{SMatrix, SVector};
 
 use super::smoother::{smoother_settings, GainRecorder, Step};
 use super::state::Nominal;
@@ -50,12 +50,14 @@ pub struct Smoothed<const NF: usize> {
 }
 
 /// One sample in the window.
-struct Entry<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
+struct Entry<const NQ: usize, const NV: usize, const NF: usize> {
     t: f64,
     /// The filter's state and estimate after the sample.
     filtered: Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>,
-    /// The prediction into this sample and the previous sample's gain.
-    step: Option<Step<NQ, NV, NF, NX>>,
+    /// The prediction into this sample; the previous sample's gain is in
+    /// the smoother's `gains[slot]`.
+    step: Option<Step<NQ, NV, NF>>,
+    slot: usize,
     /// The smoothed state, from the latest backward pass.
     smoothed: Option<Nominal<NQ, NV, NF>>,
 }
@@ -73,7 +75,13 @@ pub struct FixedLagSmoother<
     filter: KalmanEstimator<G, NQ, NV, NU, NF, NX>,
     lag: f64,
     capacity: usize,
-    window: VecDeque<Entry<NQ, NV, NF, NX>>,
+    window: VecDeque<Entry<NQ, NV, NF>>,
+    /// The window's gains, a ring of capacity + 1 written in place by the
+    /// recorder (a gain moved into the window by value was copied four
+    /// times on its way); the window's entries hold consecutive slots and
+    /// the next sample takes `next_slot`, which no entry holds.
+    gains: Vec<SMatrix<f64, NX, NX>>,
+    next_slot: usize,
     shortened: usize,
     divergences: usize,
 }
@@ -104,12 +112,16 @@ impl<
             return Err(Error::InvalidSetting { name: "capacity", value: 0.0 });
         }
         let filter = KalmanEstimator::new(model, smoother_settings(settings))?;
-        let mut window = VecDeque::new();
-        window.try_reserve_exact(capacity).map_err(|_| Error::TooLarge {
+        let too_large = |_| Error::TooLarge {
             what: "the fixed-lag smoother's window",
-            bytes: capacity.saturating_mul(<Self as FixedLag<G, NQ, NV, NU, NF>>::BYTES_PER_SAMPLE),
-        })?;
-        Ok(Self { filter, lag, capacity, window, shortened: 0, divergences: 0 })
+            bytes: capacity.saturating_add(1).saturating_mul(<Self as FixedLag<G, NQ, NV, NU, NF>>::BYTES_PER_SAMPLE),
+        };
+        let mut window = VecDeque::new();
+        window.try_reserve_exact(capacity).map_err(too_large)?;
+        let mut gains = Vec::new();
+        gains.try_reserve_exact(capacity.saturating_add(1)).map_err(too_large)?;
+        gains.resize(capacity + 1, SMatrix::zeros());
+        Ok(Self { filter, lag, capacity, window, gains, next_slot: 0, shortened: 0, divergences: 0 })
     }
 
     /// A smoother with lag `lag` [s] and a window for a lag's worth of
@@ -202,22 +214,24 @@ impl<
         fresh: &Fresh<NV>,
         out: &mut impl FnMut(Smoothed<NF>),
     ) -> Result<(), Error> {
-        let mut recorder = GainRecorder { step: None };
+        let slot = self.next_slot;
+        let mut recorder = GainRecorder { gain: &mut self.gains[slot], step: None };
         let (entry, result) = match self.filter.step(t, q, v, u, acc, fresh, &mut recorder) {
             Ok(e) => {
                 let filtered = match (e.copied(), self.filter.nominal()) {
                     (Some(e), Some(x)) => Some((x, e)),
                     _ => None,
                 };
-                (Entry { t, filtered, step: recorder.step, smoothed: None }, Ok(()))
+                (Entry { t, filtered, step: recorder.step, slot, smoothed: None }, Ok(()))
             }
             Err(e @ Error::FilterDiverged { .. }) => {
                 self.filter.reset();
                 self.divergences += 1;
-                (Entry { t, filtered: None, step: None, smoothed: None }, Err(e))
+                (Entry { t, filtered: None, step: None, slot, smoothed: None }, Err(e))
             }
             Err(e) => return Err(e),
         };
+        self.next_slot = (slot + 1) % self.gains.len();
         if self.window.len() == self.capacity {
             self.shortened += 1;
             self.emit_front(out);
@@ -241,15 +255,15 @@ impl<
     /// The backward pass over the window, from the newest sample.
     fn backward(&mut self) {
         let mut next: Option<Nominal<NQ, NV, NF>> = None;
-        let mut next_step: Option<&Step<NQ, NV, NF, NX>> = None;
+        let mut next_step: Option<(&Step<NQ, NV, NF>, usize)> = None;
         for entry in self.window.iter_mut().rev() {
             entry.smoothed = match (entry.filtered.as_ref(), next.as_ref(), next_step) {
-                (Some((x, _)), Some(n), Some(step)) => Some(step.back::<G, NU>(x, n)),
+                (Some((x, _)), Some(n), Some((step, slot))) => Some(step.back::<G, NU, NX>(&self.gains[slot], x, n)),
                 (Some((x, _)), _, _) => Some(*x),
                 (None, _, _) => None,
             };
             next = entry.smoothed;
-            next_step = entry.step.as_ref();
+            next_step = entry.step.as_ref().map(|step| (step, entry.slot));
         }
     }
 
@@ -355,7 +369,8 @@ impl<
         const NX: usize,
     > FixedLag<G, NQ, NV, NU, NF> for FixedLagSmoother<G, NQ, NV, NU, NF, NX>
 {
-    const BYTES_PER_SAMPLE: usize = core::mem::size_of::<Entry<NQ, NV, NF, NX>>();
+    const BYTES_PER_SAMPLE: usize =
+        core::mem::size_of::<Entry<NQ, NV, NF>>() + core::mem::size_of::<SMatrix<f64, NX, NX>>();
 
     fn new(
         model: Model<G, NQ, NV, NU, NF>,

@@ -125,35 +125,37 @@ impl<const N: usize> Lu<N> {
         Self { lu: a, pivots }
     }
 
+    /// A^-1, every right-hand side at once and transposed: row i of the
+    /// solution is column i of `xt`, so each substitution step is an axpy
+    /// down a contiguous column of fixed length. Each entry sees the same
+    /// operations in the same order as a solve column by column (x_i - l x_j
+    /// and x_i + (-l) x_j round alike), so the result is that solve's, at a
+    /// third of its instructions.
     pub(crate) fn inverse(&self) -> SMatrix<f64, N, N> {
-        let mut out = SMatrix::<f64, N, N>::identity();
-        for j in 0..N {
-            let column = self.solve(&out.column(j).into_owned());
-            out.set_column(j, &column);
-        }
-        out
-    }
-
-    fn solve(&self, b: &nalgebra::SVector<f64, N>) -> nalgebra::SVector<f64, N> {
-        let mut x = *b;
+        let mut xt = SMatrix::<f64, N, N>::identity();
         for k in 0..N {
-            x.swap_rows(k, self.pivots[k]);
+            xt.swap_columns(k, self.pivots[k]);
         }
+        let columns = &mut xt.data.0;
         for i in 0..N {
-            for j in 0..i {
-                x[i] -= self.lu[(i, j)] * x[j];
+            let (done, rest) = columns.split_at_mut(i);
+            for (j, source) in done.iter().enumerate() {
+                axpy(&mut rest[0], -self.lu[(i, j)], source);
             }
         }
         for i in (0..N).rev() {
-            for j in (i + 1)..N {
-                x[i] -= self.lu[(i, j)] * x[j];
+            let (head, later) = columns.split_at_mut(i + 1);
+            for (k, source) in later.iter().enumerate() {
+                axpy(&mut head[i], -self.lu[(i, i + 1 + k)], source);
             }
             let d = self.lu[(i, i)];
             if d != 0.0 {
-                x[i] /= d;
+                for x in head[i].iter_mut() {
+                    *x /= d;
+                }
             }
         }
-        x
+        xt.transpose()
     }
 }
 

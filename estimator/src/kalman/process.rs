@@ -176,26 +176,44 @@ impl<const NX: usize> Transition<NX> {
     /// Phi^-1 = I - dt F, the matrix the linearly implicit step solves
     /// with, so no inversion: q rows [A, -dt I, 0], v rows [-dt F_vq,
     /// I - dt F_vv, -dt F_v(f, s), 0], the identity's on f, s and b (`lin`
-    /// the linearisation this transition was formed from).
-    pub(crate) fn inverse<const NV: usize, const NF: usize>(
+    /// the linearisation this transition was formed from), written into
+    /// `inverse`, where its caller keeps it (a 9.8 kB matrix returned by
+    /// value is copied on its way).
+    pub(crate) fn inverse_into<const NV: usize, const NF: usize>(
         &self,
         lin: &Linearization<NV, NF>,
-    ) -> SMatrix<f64, NX, NX> {
+        inverse: &mut SMatrix<f64, NX, NX>,
+    ) {
         let dt = self.dt;
         let (iv, i_f, is) = (Layout::<NV, NF>::V, Layout::<NV, NF>::F, Layout::<NV, NF>::S);
-        let mut inverse = SMatrix::<f64, NX, NX>::identity();
-        for i in 0..NV {
-            inverse[(i, iv + i)] = -dt;
+        // Column by column into the caller's matrix (nalgebra's identity
+        // fill and view copies through a reference were 5,000 instructions
+        // on planar4, six times this).
+        let columns = &mut inverse.data.0;
+        for (c, column) in columns.iter_mut().enumerate() {
+            column.fill(0.0);
+            column[c] = 1.0;
+        }
+        for c in 0..NV {
+            columns[iv + c][c] = -dt;
+            for r in 0..NV {
+                columns[c][iv + r] = lin.f_vq[(r, c)] * -dt;
+                columns[iv + c][iv + r] = (if r == c { 1.0 } else { 0.0 }) - lin.f_vv[(r, c)] * dt;
+            }
         }
         if let Some(a) = self.a3 {
-            inverse.fixed_view_mut::<3, 3>(3, 3).copy_from(&a);
+            for c in 0..3 {
+                for r in 0..3 {
+                    columns[3 + c][3 + r] = a[(r, c)];
+                }
+            }
         }
-        inverse.fixed_view_mut::<NV, NV>(iv, 0).copy_from(&(lin.f_vq * -dt));
-        let vv = SMatrix::<f64, NV, NV>::identity() - lin.f_vv * dt;
-        inverse.fixed_view_mut::<NV, NV>(iv, iv).copy_from(&vv);
-        inverse.fixed_view_mut::<NV, NF>(iv, i_f).copy_from(&(lin.f_vf * -dt));
-        inverse.fixed_view_mut::<NV, 1>(iv, is).copy_from(&(lin.f_vs * -dt));
-        inverse
+        for r in 0..NV {
+            for k in 0..NF {
+                columns[i_f + k][iv + r] = lin.f_vf[(r, k)] * -dt;
+            }
+            columns[is][iv + r] = lin.f_vs[r] * -dt;
+        }
     }
 }
 
@@ -401,7 +419,9 @@ mod tests {
         assert!(error < 1e-14, "relative error {error:e}");
         assert!((out - out.transpose()).abs().max() <= 1e-15 * dense.abs().max());
         // Phi^-1 from F's blocks, against the LU-formed Phi.
-        let error = (transition.inverse(&lin) * transition.phi - SMatrix::<f64, NX, NX>::identity()).abs().max();
+        let mut inverse = SMatrix::<f64, NX, NX>::zeros();
+        transition.inverse_into(&lin, &mut inverse);
+        let error = (inverse * transition.phi - SMatrix::<f64, NX, NX>::identity()).abs().max();
         assert!(error < 1e-13, "Phi^-1 Phi - I: {error:e}");
     }
 

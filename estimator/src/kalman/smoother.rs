@@ -82,26 +82,27 @@ pub(crate) fn smoother_settings<const NV: usize>(settings: KalmanSettings<NV>) -
     KalmanSettings { force_rate: settings.force_rate * SMOOTHER_FORCE_RATE_RATIO, ..settings }
 }
 
-/// What the backward pass needs of one forward step.
-pub(super) struct Step<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
+/// What the backward pass needs of one forward step, but its gain, which
+/// the recorder writes where its owner keeps it.
+pub(super) struct Step<const NQ: usize, const NV: usize, const NF: usize> {
     /// The prediction to this sample, before its update.
     predicted: Nominal<NQ, NV, NF>,
-    /// The smoother gain C = P+_prev Phi^T (P-)^-1 of the previous sample.
-    gain: SMatrix<f64, NX, NX>,
     /// The filter detected a force jump over the interval to this sample.
     jump: bool,
 }
 
-impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Step<NQ, NV, NF, NX> {
+impl<const NQ: usize, const NV: usize, const NF: usize> Step<NQ, NV, NF> {
     /// The backward step into the sample before this one: its filtered
     /// state `filtered` corrected by the smoothed state `next` at this
-    /// sample, x^s = x+ (+) C (x^s_next (-) x-). At a detected jump it is
-    /// a break: the filtered state as it is. The force after an impact
-    /// says nothing of the force before it, and the process model, which
-    /// holds the force over an interval, would put the interval's impulse
-    /// at its start: into the free flight before the contact.
-    pub(super) fn back<G: GeneratedModel<NQ, NV, NU, NF>, const NU: usize>(
+    /// sample, x^s = x+ (+) C (x^s_next (-) x-), C the smoother gain of the
+    /// previous sample (`gain`, recorded with this step). At a detected
+    /// jump it is a break: the filtered state as it is. The force after an
+    /// impact says nothing of the force before it, and the process model,
+    /// which holds the force over an interval, would put the interval's
+    /// impulse at its start: into the free flight before the contact.
+    pub(super) fn back<G: GeneratedModel<NQ, NV, NU, NF>, const NU: usize, const NX: usize>(
         &self,
+        gain: &SMatrix<f64, NX, NX>,
         filtered: &Nominal<NQ, NV, NF>,
         next: &Nominal<NQ, NV, NF>,
     ) -> Nominal<NQ, NV, NF> {
@@ -109,7 +110,7 @@ impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Step<NQ
             return *filtered;
         }
         let d: SVector<f64, NX> = next.minus::<G, NU, NX>(&self.predicted);
-        filtered.plus::<G, NU, NX>(&correction::<NV, NX>(&self.gain, &d, G::QUATERNION.is_some()))
+        filtered.plus::<G, NU, NX>(&correction::<NV, NX>(gain, &d, G::QUATERNION.is_some()))
     }
 }
 
@@ -148,23 +149,27 @@ fn correction<const NV: usize, const NX: usize>(
     c
 }
 
-/// Records the gain of every prediction the filter makes.
-pub(super) struct GainRecorder<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
-    pub(super) step: Option<Step<NQ, NV, NF, NX>>,
+/// Records the step of a prediction the filter makes, and writes its gain
+/// into `gain`.
+pub(super) struct GainRecorder<'a, const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
+    pub(super) gain: &'a mut SMatrix<f64, NX, NX>,
+    pub(super) step: Option<Step<NQ, NV, NF>>,
 }
 
 impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Recorder<NQ, NV, NF, NX>
-    for GainRecorder<NQ, NV, NF, NX>
+    for GainRecorder<'_, NQ, NV, NF, NX>
 {
     fn predicted(&mut self, t: f64, prediction: &Prediction<'_, NQ, NV, NF, NX>) -> Result<(), Error> {
-        let gain = gain(prediction).ok_or(Error::FilterDiverged { at: t })?;
-        self.step = Some(Step { predicted: prediction.x, gain, jump: prediction.jump });
+        if !gain(prediction, self.gain) {
+            return Err(Error::FilterDiverged { at: t });
+        }
+        self.step = Some(Step { predicted: prediction.x, jump: prediction.jump });
         Ok(())
     }
 }
 
-/// The smoother gain C = P+ Phi^T (P-)^-1 of a prediction (`None` when P-
-/// is not positive definite). P- = Phi (P+ + Q) Phi^T, Q the interval's
+/// The smoother gain C = P+ Phi^T (P-)^-1 of a prediction, written into
+/// `gain` (false when P- is not positive definite). P- = Phi (P+ + Q) Phi^T, Q the interval's
 /// process noise (with a servo's block on the speeds), so
 /// C = Phi^-1 - Q Phi^T (P-)^-1: Phi^-1 = I - dt F is at hand, and Q's
 /// rows are zero but for the speeds, the force and the thrust scale (and
@@ -173,7 +178,8 @@ impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Recorde
 /// Phi^T's 35, and P+ is not needed).
 pub(super) fn gain<const NQ: usize, const NV: usize, const NF: usize, const NX: usize>(
     prediction: &Prediction<'_, NQ, NV, NF, NX>,
-) -> Option<SMatrix<f64, NX, NX>> {
+    gain: &mut SMatrix<f64, NX, NX>,
+) -> bool {
     let (phi, noise) = (&prediction.transition.phi, prediction.noise);
     // The rows with process noise, ascending (a servo's block: every speed).
     let mut rows = [0usize; NX];
@@ -194,9 +200,11 @@ pub(super) fn gain<const NQ: usize, const NV: usize, const NF: usize, const NX: 
             definite[(i, i)] = 1.0;
         }
     }
-    let cholesky = definite.cholesky()?;
+    let Some(cholesky) = definite.cholesky() else {
+        return false;
+    };
     let l = cholesky.l_dirty();
-    let mut gain = prediction.transition.inverse(prediction.lin);
+    prediction.transition.inverse_into(prediction.lin, gain);
     // Four rows at a time: (P-)^-1 Phi e_i for each, then subtracted with
     // its noise from the gain's row i (a servo's block: from every speed's).
     for group in rows[..m].chunks(4) {
@@ -218,7 +226,7 @@ pub(super) fn gain<const NQ: usize, const NV: usize, const NF: usize, const NX: 
             }
         }
     }
-    Some(gain)
+    true
 }
 
 /// The offline smoother of a model's Kalman filter (std only): what
@@ -262,7 +270,8 @@ impl<
     > KalmanSmoother<G, NQ, NV, NU, NF> for KalmanEstimator<G, NQ, NV, NU, NF, NX>
 {
     const BYTES_PER_SAMPLE: usize = core::mem::size_of::<SmootherSample<NQ, NV, NU, NF>>()
-        + core::mem::size_of::<Option<Step<NQ, NV, NF, NX>>>()
+        + core::mem::size_of::<Option<Step<NQ, NV, NF>>>()
+        + core::mem::size_of::<SMatrix<f64, NX, NX>>()
         + core::mem::size_of::<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>>()
         + core::mem::size_of::<Option<Nominal<NQ, NV, NF>>>()
         + core::mem::size_of::<Option<Estimate<NF>>>();
@@ -300,17 +309,22 @@ fn smooth<
         error: Error::TooLarge {
             what: "the smoother's memory",
             bytes: n.saturating_mul(
-                core::mem::size_of::<Option<Step<NQ, NV, NF, NX>>>()
+                core::mem::size_of::<Option<Step<NQ, NV, NF>>>()
+                    + core::mem::size_of::<SMatrix<f64, NX, NX>>()
                     + 2 * core::mem::size_of::<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>>(),
             ),
         },
     };
     let mut filtered: Vec<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>> = Vec::new();
     filtered.try_reserve_exact(n).map_err(too_large)?;
-    let mut steps: Vec<Option<Step<NQ, NV, NF, NX>>> = Vec::new();
+    let mut steps: Vec<Option<Step<NQ, NV, NF>>> = Vec::new();
     steps.try_reserve_exact(n).map_err(too_large)?;
+    // Each sample's gain written in place by the recorder.
+    let mut gains: Vec<SMatrix<f64, NX, NX>> = Vec::new();
+    gains.try_reserve_exact(n).map_err(too_large)?;
     for (index, sample) in samples.iter().enumerate() {
-        let mut recorder = GainRecorder { step: None };
+        gains.push(SMatrix::zeros());
+        let mut recorder = GainRecorder { gain: &mut gains[index], step: None };
         let estimate = match filter.step(
             sample.t,
             &sample.q,
@@ -363,7 +377,7 @@ fn smooth<
         else {
             continue;
         };
-        smoothed[k] = Some(step.back::<G, NU>(&xf, &next));
+        smoothed[k] = Some(step.back::<G, NU, NX>(&gains[k + 1], &xf, &next));
     }
     // The filter's conditioning and resolution, the smoothed force.
     let mut out = Vec::new();
@@ -440,7 +454,8 @@ mod tests {
             covariance: &predicted,
             jump: false,
         };
-        let ours = gain(&prediction).unwrap();
+        let mut ours = SMatrix::<f64, NX, NX>::zeros();
+        assert!(gain(&prediction, &mut ours));
         let mut definite = predicted;
         for i in fixed..NX {
             definite[(i, i)] = 1.0;
