@@ -124,53 +124,51 @@ pub(crate) struct Transition<const NX: usize> {
 }
 
 /// The q and v rows of Phi applied to a symmetric P~: X^T = P~ Phi_q^T and
-/// Y^T = P~ Phi_v^T, with Phi_v's columns that can be non-zero (q, v, f, s).
+/// Y^T = P~ Phi_v^T.
 struct Halves<const NV: usize, const NX: usize> {
-    phi_v: SMatrix<f64, NV, NX>,
     xt: SMatrix<f64, NX, NV>,
     yt: SMatrix<f64, NX, NV>,
 }
 
 impl<const NX: usize> Transition<NX> {
-    /// [`Halves`] of P~ = P + Q (Q diagonal; none: P~ = P), from Phi's
-    /// structure: Y^T's columns are sums of P's over Phi_v's non-zero
-    /// columns, X^T = (P~_q + dt Y^T) A^-T.
+    /// Phi_v's column l (its v rows), where Phi keeps it: can be non-zero
+    /// for the q, v, f and s columns.
+    fn phi_v_column<const NV: usize>(&self, l: usize) -> &[f64] {
+        &self.phi.data.0[l][NV..2 * NV]
+    }
+
+    /// [`Halves`] of P~ = P + Q (Q diagonal), from Phi's structure: Y^T's
+    /// columns are sums of P's over Phi_v's non-zero columns,
+    /// X^T = (P~_q + dt Y^T) A^-T.
     fn halves<const NV: usize, const NF: usize>(
         &self,
         p: &SMatrix<f64, NX, NX>,
-        noise: Option<&SVector<f64, NX>>,
+        noise: &SVector<f64, NX>,
     ) -> Halves<NV, NX> {
         let k = Layout::<NV, NF>::B;
-        let mut phi_v = SMatrix::<f64, NV, NX>::zeros();
-        for (target, source) in phi_v.data.0[..k].iter_mut().zip(&self.phi.data.0) {
-            target.copy_from_slice(&source[NV..2 * NV]);
-        }
+        let columns = &p.data.0;
         let mut yt = SMatrix::<f64, NX, NV>::zeros();
-        let mut xt = SMatrix::<f64, NX, NV>::zeros();
+        // P's q columns copied, not zeroed and then overwritten.
+        let mut xt = SMatrix::<f64, NX, NV>::from_data(nalgebra::ArrayStorage(core::array::from_fn(|i| columns[i])));
         // Fixed-size column arrays, so each axpy unrolls and vectorises;
         // the target changes at every axpy (a target held across the
         // inner loop is kept in scalar registers, and spilled).
-        let columns = &p.data.0;
         for (l, column) in columns[..k].iter().enumerate() {
+            let phi_v = self.phi_v_column::<NV>(l);
             for (i, y) in yt.data.0.iter_mut().enumerate() {
-                axpy(y, phi_v[(i, l)], column);
-                if let Some(noise) = noise {
-                    y[l] += noise[l] * phi_v[(i, l)];
-                }
+                axpy(y, phi_v[i], column);
+                y[l] += noise[l] * phi_v[i];
             }
         }
         for (i, (y, x)) in yt.data.0.iter().zip(xt.data.0.iter_mut()).enumerate() {
-            *x = columns[i];
             axpy(x, self.dt, y);
-            if let Some(noise) = noise {
-                x[i] += noise[i];
-            }
+            x[i] += noise[i];
         }
         if let Some(a) = self.a3_inv {
             let columns = xt.fixed_columns::<3>(3) * a.transpose();
             xt.fixed_columns_mut::<3>(3).copy_from(&columns);
         }
-        Halves { phi_v, xt, yt }
+        Halves { xt, yt }
     }
 
     /// Phi^-1 = I - dt F, the matrix the linearly implicit step solves
@@ -300,11 +298,12 @@ pub(crate) fn propagate_covariance<const NV: usize, const NF: usize, const NX: u
 ) {
     let (dt, r) = (transition.dt, 2 * NV);
     let k = Layout::<NV, NF>::B;
-    let Halves { phi_v, xt, yt } = transition.halves::<NV, NF>(p, Some(noise));
+    let Halves { xt, yt } = transition.halves::<NV, NF>(p, noise);
     // Phi_v Y^T and Phi_v X^T: axpys down Phi_v's columns.
     let (mut p_vv, mut p_vq) = (SMatrix::<f64, NV, NV>::zeros(), SMatrix::<f64, NV, NV>::zeros());
     for (b, (vv, vq)) in p_vv.data.0.iter_mut().zip(p_vq.data.0.iter_mut()).enumerate() {
-        for (l, column) in phi_v.data.0[..k].iter().enumerate() {
+        for l in 0..k {
+            let column = transition.phi_v_column::<NV>(l);
             axpy(vv, yt[(l, b)], column);
             axpy(vq, xt[(l, b)], column);
         }
