@@ -14,11 +14,13 @@
 //! force rate).
 //!
 //! Memory is reserved once, at construction, for `capacity` samples (an
-//! NX x NX gain most of each sample: 10.7 kB for spatial4, 3.4 kB for planar4); a sample
-//! leaves early when the window is full, and [`FixedLagSmoother::shortened`]
-//! counts those. An update allocates nothing. Cost: one backward step (an
-//! NX x NX product and the manifold's difference and sum) per sample in
-//! the window, on top of the filter's update and the gain's Cholesky solve.
+//! NX x NX gain most of each sample: 10.7 kB for spatial4, 3.4 kB for
+//! planar4; the gains in a ring of capacity + 1, written in place); a
+//! sample leaves early when the window is full, and
+//! [`FixedLagSmoother::shortened`] counts those. An update allocates
+//! nothing. Cost: one backward step (a product with the gain's NX - NV
+//! dense rows, in the error state) per sample in the window, on top of the
+//! filter's update and the gain's Cholesky solve.
 
 use std::collections::VecDeque;
 
@@ -50,16 +52,17 @@ pub struct Smoothed<const NF: usize> {
 }
 
 /// One sample in the window.
-struct Entry<const NQ: usize, const NV: usize, const NF: usize> {
+struct Entry<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
     t: f64,
     /// The filter's state and estimate after the sample.
     filtered: Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>,
-    /// The prediction into this sample; the previous sample's gain is in
-    /// the smoother's `gains[slot]`.
-    step: Option<Step<NQ, NV, NF>>,
+    /// The filter's update at this sample; the previous sample's gain is
+    /// in the smoother's `gains[slot]`.
+    step: Option<Step<NX>>,
     slot: usize,
-    /// The smoothed state, from the latest backward pass.
-    smoothed: Option<Nominal<NQ, NV, NF>>,
+    /// The smoothed state's correction to the filtered one, x^s (-) x+,
+    /// from the latest backward pass.
+    smoothed: Option<SVector<f64, NX>>,
 }
 
 /// The fixed-lag smoother over a model's Kalman filter; see the module
@@ -75,7 +78,7 @@ pub struct FixedLagSmoother<
     filter: KalmanEstimator<G, NQ, NV, NU, NF, NX>,
     lag: f64,
     capacity: usize,
-    window: VecDeque<Entry<NQ, NV, NF>>,
+    window: VecDeque<Entry<NQ, NV, NF, NX>>,
     /// The window's gains, a ring of capacity + 1 written in place by the
     /// recorder (a gain moved into the window by value was copied four
     /// times on its way); the window's entries hold consecutive slots and
@@ -215,14 +218,15 @@ impl<
         out: &mut impl FnMut(Smoothed<NF>),
     ) -> Result<(), Error> {
         let slot = self.next_slot;
-        let mut recorder = GainRecorder { gain: &mut self.gains[slot], step: None };
+        let mut recorder = GainRecorder { gain: &mut self.gains[slot], predicted: None };
         let (entry, result) = match self.filter.step(t, q, v, u, acc, fresh, &mut recorder) {
             Ok(e) => {
                 let filtered = match (e.copied(), self.filter.nominal()) {
                     (Some(e), Some(x)) => Some((x, e)),
                     _ => None,
                 };
-                (Entry { t, filtered, step: recorder.step, slot, smoothed: None }, Ok(()))
+                let step = recorder.predicted.zip(filtered).map(|(p, (x, _))| Step::taken::<G, NQ, NV, NU, NF>(p, &x));
+                (Entry { t, filtered, step, slot, smoothed: None }, Ok(()))
             }
             Err(e @ Error::FilterDiverged { .. }) => {
                 self.filter.reset();
@@ -254,12 +258,13 @@ impl<
 
     /// The backward pass over the window, from the newest sample.
     fn backward(&mut self) {
-        let mut next: Option<Nominal<NQ, NV, NF>> = None;
-        let mut next_step: Option<(&Step<NQ, NV, NF>, usize)> = None;
+        let mut next: Option<SVector<f64, NX>> = None;
+        let mut next_step: Option<(&Step<NX>, usize)> = None;
+        let spatial = G::QUATERNION.is_some();
         for entry in self.window.iter_mut().rev() {
             entry.smoothed = match (entry.filtered.as_ref(), next.as_ref(), next_step) {
-                (Some((x, _)), Some(n), Some((step, slot))) => Some(step.back::<G, NU, NX>(&self.gains[slot], x, n)),
-                (Some((x, _)), _, _) => Some(*x),
+                (Some(_), Some(n), Some((step, slot))) => Some(step.back::<NV>(&self.gains[slot], n, spatial)),
+                (Some(_), _, _) => Some(SVector::zeros()),
                 (None, _, _) => None,
             };
             next = entry.smoothed;
@@ -269,8 +274,9 @@ impl<
 
     fn emit_front(&mut self, out: &mut impl FnMut(Smoothed<NF>)) {
         if let Some(e) = self.window.pop_front() {
+            let i_f = super::state::Layout::<NV, NF>::F;
             let estimate = match (e.filtered, e.smoothed) {
-                (Some((_, est)), Some(x)) => Some(Estimate { force: x.f, ..est }),
+                (Some((x, est)), Some(c)) => Some(Estimate { force: x.f + c.fixed_rows::<NF>(i_f), ..est }),
                 _ => None,
             };
             out(Smoothed { t: e.t, estimate });
@@ -370,7 +376,7 @@ impl<
     > FixedLag<G, NQ, NV, NU, NF> for FixedLagSmoother<G, NQ, NV, NU, NF, NX>
 {
     const BYTES_PER_SAMPLE: usize =
-        core::mem::size_of::<Entry<NQ, NV, NF>>() + core::mem::size_of::<SMatrix<f64, NX, NX>>();
+        core::mem::size_of::<Entry<NQ, NV, NF, NX>>() + core::mem::size_of::<SMatrix<f64, NX, NX>>();
 
     fn new(
         model: Model<G, NQ, NV, NU, NF>,

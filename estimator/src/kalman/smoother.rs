@@ -6,7 +6,8 @@
 //! C_{k-1} = P+_{k-1} Phi^T (P-_k)^-1, formed as Phi^-1 - Q Phi^T (P-_k)^-1
 //! (a Cholesky solve for the rows with process noise, no inverse).
 //! Backward, from the last sample, x^s_k = x+_k (+) C_k (x^s_{k+1} (-) x-_{k+1}),
-//! differences taken in the error state (the attitude as a rotation vector).
+//! differences taken in the error state (the attitude as a rotation vector),
+//! run as a linear recursion on the corrections (`Step::back`).
 //! The smoothed force at a sample uses the samples after it too: no lag at
 //! contact onset. Memory: one NX x NX matrix per sample (29 MB for 10,000
 //! planar4 samples, 98 MB for spatial4), so it allocates, and it is not
@@ -82,35 +83,54 @@ pub(crate) fn smoother_settings<const NV: usize>(settings: KalmanSettings<NV>) -
     KalmanSettings { force_rate: settings.force_rate * SMOOTHER_FORCE_RATE_RATIO, ..settings }
 }
 
-/// What the backward pass needs of one forward step, but its gain, which
-/// the recorder writes where its owner keeps it.
-pub(super) struct Step<const NQ: usize, const NV: usize, const NF: usize> {
-    /// The prediction to this sample, before its update.
-    predicted: Nominal<NQ, NV, NF>,
-    /// The filter detected a force jump over the interval to this sample.
+/// What the backward pass needs of one sample, but its gain (written by
+/// the recorder where its owner keeps it): the filter's update there,
+/// d = x+ (-) x-, and whether a force jump was detected over the interval
+/// to it.
+pub(super) struct Step<const NX: usize> {
+    update: SVector<f64, NX>,
     jump: bool,
 }
 
-impl<const NQ: usize, const NV: usize, const NF: usize> Step<NQ, NV, NF> {
-    /// The backward step into the sample before this one: its filtered
-    /// state `filtered` corrected by the smoothed state `next` at this
-    /// sample, x^s = x+ (+) C (x^s_next (-) x-), C the smoother gain of the
-    /// previous sample (`gain`, recorded with this step). At a detected
-    /// jump it is a break: the filtered state as it is. The force after an
-    /// impact says nothing of the force before it, and the process model,
-    /// which holds the force over an interval, would put the interval's
-    /// impulse at its start: into the free flight before the contact.
-    pub(super) fn back<G: GeneratedModel<NQ, NV, NU, NF>, const NU: usize, const NX: usize>(
+impl<const NX: usize> Step<NX> {
+    /// The step of a sample the filter took: its prediction and jump as
+    /// the recorder saw them, and its filtered state.
+    pub(super) fn taken<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+    >(
+        (predicted, jump): (Nominal<NQ, NV, NF>, bool),
+        filtered: &Nominal<NQ, NV, NF>,
+    ) -> Self {
+        Self { update: filtered.minus::<G, NU, NX>(&predicted), jump }
+    }
+
+    /// The backward step into the sample before this one, in the error
+    /// state: with e_next = x^s (-) x+ the smoothed correction at this
+    /// sample, the previous sample's is e = C (d + e_next), C that
+    /// sample's smoother gain (`gain`, recorded with this step). That is
+    /// x^s = x+ (+) C (x^s_next (-) x-) with x^s_next (-) x- taken as
+    /// d + e_next: exact on the vector parts, and on a spatial attitude
+    /// to first order in the corrections (a few milliradians at most),
+    /// which the error-state smoother is itself; no manifold operation in
+    /// the backward pass. At a detected jump it is a break, e = 0: the
+    /// force after an impact says nothing of the force before it, and the
+    /// process model, which holds the force over an interval, would put the
+    /// interval's impulse at its start: into the free flight before the
+    /// contact.
+    pub(super) fn back<const NV: usize>(
         &self,
         gain: &SMatrix<f64, NX, NX>,
-        filtered: &Nominal<NQ, NV, NF>,
-        next: &Nominal<NQ, NV, NF>,
-    ) -> Nominal<NQ, NV, NF> {
+        next: &SVector<f64, NX>,
+        spatial: bool,
+    ) -> SVector<f64, NX> {
         if self.jump {
-            return *filtered;
+            return SVector::zeros();
         }
-        let d: SVector<f64, NX> = next.minus::<G, NU, NX>(&self.predicted);
-        filtered.plus::<G, NU, NX>(&correction::<NV, NX>(gain, &d, G::QUATERNION.is_some()))
+        correction::<NV, NX>(gain, &(self.update + next), spatial)
     }
 }
 
@@ -149,11 +169,11 @@ fn correction<const NV: usize, const NX: usize>(
     c
 }
 
-/// Records the step of a prediction the filter makes, and writes its gain
-/// into `gain`.
+/// Records a prediction the filter makes (its state and whether the force
+/// jumped) and writes its gain into `gain`.
 pub(super) struct GainRecorder<'a, const NQ: usize, const NV: usize, const NF: usize, const NX: usize> {
     pub(super) gain: &'a mut SMatrix<f64, NX, NX>,
-    pub(super) step: Option<Step<NQ, NV, NF>>,
+    pub(super) predicted: Option<(Nominal<NQ, NV, NF>, bool)>,
 }
 
 impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Recorder<NQ, NV, NF, NX>
@@ -163,7 +183,7 @@ impl<const NQ: usize, const NV: usize, const NF: usize, const NX: usize> Recorde
         if !gain(prediction, self.gain) {
             return Err(Error::FilterDiverged { at: t });
         }
-        self.step = Some(Step { predicted: prediction.x, jump: prediction.jump });
+        self.predicted = Some((prediction.x, prediction.jump));
         Ok(())
     }
 }
@@ -270,7 +290,7 @@ impl<
     > KalmanSmoother<G, NQ, NV, NU, NF> for KalmanEstimator<G, NQ, NV, NU, NF, NX>
 {
     const BYTES_PER_SAMPLE: usize = core::mem::size_of::<SmootherSample<NQ, NV, NU, NF>>()
-        + core::mem::size_of::<Option<Step<NQ, NV, NF>>>()
+        + core::mem::size_of::<Option<Step<NX>>>()
         + core::mem::size_of::<SMatrix<f64, NX, NX>>()
         + core::mem::size_of::<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>>()
         + core::mem::size_of::<Option<Nominal<NQ, NV, NF>>>()
@@ -309,22 +329,23 @@ fn smooth<
         error: Error::TooLarge {
             what: "the smoother's memory",
             bytes: n.saturating_mul(
-                core::mem::size_of::<Option<Step<NQ, NV, NF>>>()
+                core::mem::size_of::<Option<Step<NX>>>()
                     + core::mem::size_of::<SMatrix<f64, NX, NX>>()
-                    + 2 * core::mem::size_of::<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>>(),
+                    + core::mem::size_of::<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>>()
+                    + core::mem::size_of::<Option<SVector<f64, NX>>>(),
             ),
         },
     };
     let mut filtered: Vec<Option<(Nominal<NQ, NV, NF>, Estimate<NF>)>> = Vec::new();
     filtered.try_reserve_exact(n).map_err(too_large)?;
-    let mut steps: Vec<Option<Step<NQ, NV, NF>>> = Vec::new();
+    let mut steps: Vec<Option<Step<NX>>> = Vec::new();
     steps.try_reserve_exact(n).map_err(too_large)?;
     // Each sample's gain written in place by the recorder.
     let mut gains: Vec<SMatrix<f64, NX, NX>> = Vec::new();
     gains.try_reserve_exact(n).map_err(too_large)?;
     for (index, sample) in samples.iter().enumerate() {
         gains.push(SMatrix::zeros());
-        let mut recorder = GainRecorder { gain: &mut gains[index], step: None };
+        let mut recorder = GainRecorder { gain: &mut gains[index], predicted: None };
         let estimate = match filter.step(
             sample.t,
             &sample.q,
@@ -340,12 +361,12 @@ fn smooth<
             // sample; the backward pass does not smooth across the break.
             Err(Error::FilterDiverged { .. }) => {
                 filter.reset();
-                recorder.step = None;
+                recorder.predicted = None;
                 None
             }
             Err(Error::TimeJump { .. }) => {
                 filter.reset();
-                recorder.step = None;
+                recorder.predicted = None;
                 filter
                     .step(
                         sample.t,
@@ -361,29 +382,31 @@ fn smooth<
             }
             Err(error) => return Err(SampleError { sample: index, error }),
         };
-        steps.push(recorder.step);
-        filtered.push(match (estimate, filter.nominal()) {
+        let taken = match (estimate, filter.nominal()) {
             (Some(e), Some(x)) => Some((x, e)),
             _ => None,
-        });
+        };
+        steps.push(recorder.predicted.zip(taken).map(|(p, (x, _))| Step::taken::<G, NQ, NV, NU, NF>(p, &x)));
+        filtered.push(taken);
     }
 
-    // Backward: the last filtered state is already smoothed.
-    let mut smoothed: Vec<Option<Nominal<NQ, NV, NF>>> = Vec::new();
+    // Backward, in the error state: the last filtered state is already
+    // smoothed (its correction zero).
+    let mut smoothed: Vec<Option<SVector<f64, NX>>> = Vec::new();
     smoothed.try_reserve_exact(n).map_err(too_large)?;
-    smoothed.extend(filtered.iter().map(|f| f.map(|(x, _)| x)));
+    smoothed.extend(filtered.iter().map(|f| f.map(|_| SVector::zeros())));
     for k in (0..n.saturating_sub(1)).rev() {
-        let (Some(xf), Some(next), Some(step)) = (filtered[k].map(|f| f.0), smoothed[k + 1], steps[k + 1].as_ref())
-        else {
+        let (Some(_), Some(next), Some(step)) = (filtered[k], smoothed[k + 1], steps[k + 1].as_ref()) else {
             continue;
         };
-        smoothed[k] = Some(step.back::<G, NU, NX>(&gains[k + 1], &xf, &next));
+        smoothed[k] = Some(step.back::<NV>(&gains[k + 1], &next, G::QUATERNION.is_some()));
     }
     // The filter's conditioning and resolution, the smoothed force.
+    let i_f = super::state::Layout::<NV, NF>::F;
     let mut out = Vec::new();
     out.try_reserve_exact(n).map_err(too_large)?;
     out.extend(filtered.iter().zip(&smoothed).map(|(f, s)| match (f, s) {
-        (Some((_, e)), Some(x)) => Some(Estimate { force: x.f, ..*e }),
+        (Some((x, e)), Some(c)) => Some(Estimate { force: x.f + c.fixed_rows::<NF>(i_f), ..*e }),
         _ => None,
     }));
     Ok(out)
@@ -475,5 +498,69 @@ mod tests {
         check::<5, 2, 15>(false, true);
         check::<8, 3, 23>(true, false);
         check::<8, 3, 23>(true, true);
+    }
+}
+
+#[cfg(test)]
+mod backward_tests {
+    //! The backward pass takes x^s (-) x- as d + e (d = x+ (-) x-, e =
+    //! x^s (-) x+) instead of forming x^s = x+ (+) e on the manifold and
+    //! differencing. That must be exact on a planar model and second order
+    //! in the corrections on a spatial base's pose: a dropped or mis-signed
+    //! term would show as an error of first order, which halving both
+    //! corrections would only halve.
+    use super::*;
+    use crate::planar4::Planar4;
+    use crate::spatial4::Spatial4;
+
+    fn error<
+        G: GeneratedModel<NQ, NV, NU, NF>,
+        const NQ: usize,
+        const NV: usize,
+        const NU: usize,
+        const NF: usize,
+        const NX: usize,
+    >(
+        predicted: &Nominal<NQ, NV, NF>,
+        h: f64,
+    ) -> f64 {
+        let d = SVector::<f64, NX>::from_fn(|i, _| h * (0.3 + 0.07 * i as f64) * if i % 2 == 0 { 1.0 } else { -1.0 });
+        let e = SVector::<f64, NX>::from_fn(|i, _| h * (0.9 - 0.05 * i as f64));
+        let filtered = predicted.plus::<G, NU, NX>(&d);
+        let smoothed = filtered.plus::<G, NU, NX>(&e);
+        let exact: SVector<f64, NX> = smoothed.minus::<G, NU, NX>(predicted);
+        (exact - (filtered.minus::<G, NU, NX>(predicted) + e)).abs().max()
+    }
+
+    #[test]
+    fn the_linear_backward_step_is_the_manifold_one_to_first_order() {
+        // spatial4 at a tilted, turned attitude away from the origin.
+        let mut q = SVector::<f64, 15>::zeros();
+        q[0] = 3.0;
+        q[1] = -2.0;
+        q[2] = 1.5;
+        let (w, x, y, z): (f64, f64, f64, f64) = (0.9, 0.2, -0.3, 0.25);
+        let n = (w * w + x * x + y * y + z * z).sqrt();
+        for (k, c) in [w, x, y, z].iter().enumerate() {
+            q[3 + k] = c / n;
+        }
+        let spatial =
+            Nominal::<15, 14, 3> { q, v: SVector::repeat(0.2), f: SVector::zeros(), s: 1.0, b: SVector::zeros() };
+        let (coarse, fine) =
+            (error::<Spatial4, 15, 14, 8, 3, 35>(&spatial, 2e-3), error::<Spatial4, 15, 14, 8, 3, 35>(&spatial, 1e-3));
+        // Below h^2 (the corrections are up to 2.7 h), and not zero: the pose is coupled.
+        assert!(coarse < 2e-3 * 2e-3 && coarse > 0.0, "{coarse:e}");
+        let ratio = coarse / fine;
+        assert!((3.5..4.5).contains(&ratio), "not second order: {coarse:e} then {fine:e} (ratio {ratio})");
+        // planar4: vector states, exact but for rounding.
+        let planar = Nominal::<7, 7, 2> {
+            q: SVector::repeat(0.4),
+            v: SVector::repeat(0.1),
+            f: SVector::zeros(),
+            s: 1.0,
+            b: SVector::zeros(),
+        };
+        let planar_error = error::<Planar4, 7, 7, 4, 2, 19>(&planar, 2e-3);
+        assert!(planar_error < 1e-15, "{planar_error:e}");
     }
 }
