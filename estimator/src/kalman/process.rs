@@ -382,6 +382,33 @@ pub(crate) fn servo_noise<const NV: usize, const NF: usize>(
     e
 }
 
+/// A uniform(-1, 1) source from a seed, for the tests' random matrices.
+#[cfg(test)]
+pub(crate) fn uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut seed = seed;
+    move || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+#[cfg(test)]
+impl<const NV: usize, const NF: usize> Linearization<NV, NF> {
+    /// Random Jacobian blocks of a stiff arm's sizes (the damping's
+    /// hundreds per second), for tests.
+    pub(crate) fn random(uniform: &mut impl FnMut() -> f64) -> Self {
+        Self {
+            vd: SVector::zeros(),
+            f_vq: SMatrix::from_fn(|_, _| 50.0 * uniform()),
+            f_vv: SMatrix::from_fn(|_, _| 200.0 * uniform()),
+            f_vf: SMatrix::from_fn(|_, _| 10.0 * uniform()),
+            f_vs: SVector::from_fn(|_, _| 5.0 * uniform()),
+            j_ee: SMatrix::zeros(),
+            servo_directions: SMatrix::zeros(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     //! The structured propagation and Phi^-1 against what they stand for:
@@ -392,20 +419,8 @@ mod tests {
     use super::*;
 
     fn check<const NV: usize, const NF: usize, const NX: usize>(spatial: bool) {
-        let mut seed = 7u64;
-        let mut uniform = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
-        let lin = Linearization::<NV, NF> {
-            vd: SVector::zeros(),
-            f_vq: SMatrix::from_fn(|_, _| 50.0 * uniform()),
-            f_vv: SMatrix::from_fn(|_, _| 200.0 * uniform()),
-            f_vf: SMatrix::from_fn(|_, _| 10.0 * uniform()),
-            f_vs: SVector::from_fn(|_, _| 5.0 * uniform()),
-            j_ee: SMatrix::zeros(),
-            servo_directions: SMatrix::zeros(),
-        };
+        let mut uniform = uniform(7);
+        let lin = Linearization::<NV, NF>::random(&mut uniform);
         let v = SVector::<f64, NV>::from_fn(|_, _| 3.0 * uniform());
         let transition = transition::<NV, NF, NX>(&lin, &v, 1e-3, spatial);
         let root = SMatrix::<f64, NX, NX>::from_fn(|_, _| uniform());

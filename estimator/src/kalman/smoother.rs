@@ -424,24 +424,12 @@ mod tests {
     //! only its row and column, which the backward step multiplies by its
     //! zero difference, so the products with such a difference must agree.
     use super::*;
-    use crate::kalman::process::{propagate_covariance, transition, Linearization};
+    use crate::kalman::process::{propagate_covariance, transition, uniform, Linearization};
     use crate::kalman::state::Layout;
 
     fn check<const NV: usize, const NF: usize, const NX: usize>(spatial: bool, servo: bool) {
-        let mut seed = 3u64;
-        let mut uniform = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
-        let lin = Linearization::<NV, NF> {
-            vd: SVector::zeros(),
-            f_vq: SMatrix::from_fn(|_, _| 50.0 * uniform()),
-            f_vv: SMatrix::from_fn(|_, _| 200.0 * uniform()),
-            f_vf: SMatrix::from_fn(|_, _| 10.0 * uniform()),
-            f_vs: SVector::from_fn(|_, _| 5.0 * uniform()),
-            j_ee: SMatrix::zeros(),
-            servo_directions: SMatrix::zeros(),
-        };
+        let mut uniform = uniform(3);
+        let lin = Linearization::<NV, NF>::random(&mut uniform);
         let v = SVector::<f64, NV>::from_fn(|_, _| 3.0 * uniform());
         let dt = 1e-3;
         let transition = transition::<NV, NF, NX>(&lin, &v, dt, spatial);
