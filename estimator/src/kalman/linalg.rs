@@ -69,6 +69,18 @@ pub(crate) fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
     }
 }
 
+/// Four [`axpy`]s into one target in a single pass,
+/// y = (((y + a0 x0) + a1 x1) + a2 x2) + a3 x3: the additions in the order
+/// of the four separate axpys, so it rounds alike, with a quarter of the
+/// target's loads and stores.
+#[inline(always)]
+pub(crate) fn axpy4(y: &mut [f64], a: [f64; 4], x: [&[f64]; 4]) {
+    let [x0, x1, x2, x3] = x;
+    for ((((y, x0), x1), x2), x3) in y.iter_mut().zip(x0).zip(x1).zip(x2).zip(x3) {
+        *y = (((*y + a[0] * x0) + a[1] * x1) + a[2] * x2) + a[3] * x3;
+    }
+}
+
 /// Whether every entry is finite. x * 0 is 0 for a finite x and NaN
 /// otherwise; four independent sums let the compiler vectorise what one
 /// running sum (each add waiting for the last) would serialise.

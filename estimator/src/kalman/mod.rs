@@ -486,23 +486,20 @@ impl<
         // in the error state at the prediction. Unit channels update the
         // upper triangle; it is mirrored before any dense row and at the end.
         let mut dx = SVector::<f64, NX>::zeros();
-        let mut nis_sum = 0.0;
-        let mut channels = 0usize;
+        let mut units = update::UnitUpdates::new();
         for i in 0..NV {
             let sigma = self.settings.sigma_q[i];
             if sigma.is_finite() && fresh.q[i] {
-                nis_sum += update::unit_update(predicted, &mut dx, i, dq[i], sigma * sigma);
-                channels += 1;
+                units.push(predicted, &mut dx, (i, dq[i], sigma * sigma));
             }
         }
         for i in 0..NV {
             let sigma = self.settings.sigma_v[i];
             if sigma.is_finite() && fresh.v[i] {
-                let residual = v[i] - x.v[i];
-                nis_sum += update::unit_update(predicted, &mut dx, Self::IV + i, residual, sigma * sigma);
-                channels += 1;
+                units.push(predicted, &mut dx, (Self::IV + i, v[i] - x.v[i], sigma * sigma));
             }
         }
+        let (mut nis_sum, mut channels) = units.finish(predicted, &mut dx);
         linalg::mirror_upper(predicted);
         if let (Some(a), Some(sigma)) = (acc, self.settings.sigma_acc) {
             let at =

@@ -5,7 +5,7 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::linalg::{axpy, solve_transposed, Lu};
+use super::linalg::{axpy, axpy4, solve_transposed, Lu};
 use super::settings::KalmanSettings;
 use super::state::Layout;
 use crate::spec::FunctionId;
@@ -150,14 +150,33 @@ impl<const NX: usize> Transition<NX> {
         let mut yt = SMatrix::<f64, NX, NV>::zeros();
         // P's q columns copied, not zeroed and then overwritten.
         let mut xt = SMatrix::<f64, NX, NV>::from_data(nalgebra::ArrayStorage(core::array::from_fn(|i| columns[i])));
-        // Fixed-size column arrays, so each axpy unrolls and vectorises;
-        // the target changes at every axpy (a target held across the
-        // inner loop is kept in scalar registers, and spilled).
-        for (l, column) in columns[..k].iter().enumerate() {
-            let phi_v = self.phi_v_column::<NV>(l);
-            for (i, y) in yt.data.0.iter_mut().enumerate() {
-                axpy(y, phi_v[i], column);
-                y[l] += noise[l] * phi_v[i];
+        // Y^T's column i: sum over l of Phi_v[i, l] (P's column l + the
+        // noise at entry l), four l at a time in one pass over the target
+        // ([`axpy4`]); the four entries that take a noise term are then
+        // redone one term at a time, so every entry's additions come in the
+        // order of the plain loop (and round alike).
+        let fours = k / 4 * 4;
+        for (i, y) in yt.data.0.iter_mut().enumerate() {
+            let phi = |l: usize| self.phi.data.0[l][NV + i];
+            for l0 in (0..fours).step_by(4) {
+                let a: [f64; 4] = core::array::from_fn(|j| phi(l0 + j));
+                let saved: [f64; 4] = core::array::from_fn(|j| y[l0 + j]);
+                axpy4(y, a, core::array::from_fn(|j| &columns[l0 + j][..]));
+                for (j, start) in saved.into_iter().enumerate() {
+                    let m = l0 + j;
+                    let mut value = start;
+                    for (jj, &aj) in a.iter().enumerate() {
+                        value += aj * columns[l0 + jj][m];
+                        if jj == j {
+                            value += noise[m] * aj;
+                        }
+                    }
+                    y[m] = value;
+                }
+            }
+            for (l, column) in columns[..k].iter().enumerate().skip(fours) {
+                axpy(y, phi(l), column);
+                y[l] += noise[l] * phi(l);
             }
         }
         for (i, (y, x)) in yt.data.0.iter().zip(xt.data.0.iter_mut()).enumerate() {
@@ -302,7 +321,13 @@ pub(crate) fn propagate_covariance<const NV: usize, const NF: usize, const NX: u
     // Phi_v Y^T and Phi_v X^T: axpys down Phi_v's columns.
     let (mut p_vv, mut p_vq) = (SMatrix::<f64, NV, NV>::zeros(), SMatrix::<f64, NV, NV>::zeros());
     for (b, (vv, vq)) in p_vv.data.0.iter_mut().zip(p_vq.data.0.iter_mut()).enumerate() {
-        for l in 0..k {
+        let fours = k / 4 * 4;
+        for l in (0..fours).step_by(4) {
+            let columns = core::array::from_fn(|j| transition.phi_v_column::<NV>(l + j));
+            axpy4(vv, core::array::from_fn(|j| yt[(l + j, b)]), columns);
+            axpy4(vq, core::array::from_fn(|j| xt[(l + j, b)]), columns);
+        }
+        for l in fours..k {
             let column = transition.phi_v_column::<NV>(l);
             axpy(vv, yt[(l, b)], column);
             axpy(vq, xt[(l, b)], column);
