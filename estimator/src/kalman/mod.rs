@@ -422,10 +422,11 @@ impl<
         // jump rate below when an impact is detected.
         let mut noise =
             process::process_noise::<NV, NF, NX>(&self.settings, fresh.accelerometer_channel, &G::ESTIMATE_ROWS) * dt;
-        // A servo's noise is dense over the speeds (the arm's reaction): it
-        // joins P before the transition, like the diagonal noise does.
+        // P+ is read from one buffer and P- written into the other.
         let [first, second] = &mut self.covariance;
         let (prev_p, predicted) = if self.current == 0 { (&*first, second) } else { (&*second, first) };
+        // A servo's noise is dense over the speeds (the arm's reaction): it
+        // joins P before the transition, like the diagonal noise does.
         let servo =
             G::STRUCTURE.has_servos().then(|| process::servo_noise(&self.settings, &lin, &G::ESTIMATE_ROWS, dt));
         let servo_prior = servo.map(|e| {
