@@ -1,7 +1,8 @@
 //! The figures `am sim` and `am study` draw, and what they share: one
 //! embedded font, one palette, one style of axes and legends.
 //!
-//! `run.rs` draws a run (the paper's Fig. 4); the study's figures are in
+//! `run.rs` draws a run (the paper's Fig. 4), its long series thinned by
+//! `decimate.rs` to what the pixels show; the study's figures are in
 //! `commands/study/report.rs`.
 
 use std::sync::Once;
@@ -10,6 +11,7 @@ use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
+mod decimate;
 pub mod run;
 
 const FONT: &str = "sans-serif";

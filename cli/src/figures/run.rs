@@ -18,7 +18,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use sim::simulate::Run;
 
-use super::{legend, mesh, method_color, register_font, style};
+use super::{decimate, legend, mesh, method_color, register_font, style};
 const WIDTH: u32 = 1800;
 /// Height of one row of panels.
 const ROW_HEIGHT: u32 = 700;
@@ -285,7 +285,8 @@ fn ee_coordinates<DB: DrawingBackend>(
     }
     for axis in 0..fig.dim {
         let color = [EE_COLOR, BASE_COLOR, ARROW_COLOR][axis];
-        let data = fig.time.iter().zip(&fig.ee).map(move |(t, p)| (*t, p[axis]));
+        let data: Vec<(f64, f64)> = fig.time.iter().zip(&fig.ee).map(|(t, p)| (*t, p[axis])).collect();
+        let data = decimate::m4(data, |t| chart.backend_coord(&(t, 0.0)).0);
         chart
             .draw_series(LineSeries::new(data, color.stroke_width(LINE)))?
             .label(format!("{}_EE", fig.axes[axis]))
@@ -377,7 +378,9 @@ fn force_panel<DB: DrawingBackend>(
     let clip = |v: f64| v.clamp(range.start, range.end);
     // The truth wide underneath, the estimates narrower on top, so that an
     // estimate lying on the truth stays visible.
+    let column = |t: f64| chart.backend_coord(&(t, 0.0)).0;
     let truth: Vec<(f64, f64)> = inside.iter().map(|&k| (fig.time[k], clip(pick(&fig.force[k])))).collect();
+    let truth = decimate::m4(truth, column);
     chart
         .draw_series(LineSeries::new(truth, BLACK.stroke_width(2 * LINE + 1)))?
         .label("true force")
@@ -388,6 +391,7 @@ fn force_panel<DB: DrawingBackend>(
         let samples = inside.iter().map(|&k| (fig.time[k], pick(&e.force[k]), e.resolved[k]));
         for (n, (resolved, points)) in runs(samples).into_iter().enumerate() {
             let points: Vec<(f64, f64)> = points.into_iter().map(|(t, v)| (t, clip(v))).collect();
+            let points = decimate::m4(points, |t| chart.backend_coord(&(t, 0.0)).0);
             let style =
                 if resolved { color.stroke_width(LINE) } else { color.mix(UNRESOLVED_OPACITY).stroke_width(LINE) };
             any_unresolved |= !resolved;
