@@ -9,7 +9,9 @@
 //! transition matrix that is not (I - dt F)^-1, a measurement row on the
 //! wrong state, an accelerometer row without the attitude term, a smoother
 //! gain taken at the wrong sample: each moves the converged force away
-//! from the one applied, far beyond the bounds below.
+//! from the one applied, far beyond the bounds below. And on a covariance
+//! buffer flipped before a step is taken: a divergence would then leave
+//! the rejected prediction behind.
 
 use estimator::nalgebra::{DMatrix, DVector, SVector};
 use estimator::{
@@ -180,9 +182,11 @@ fn rejects_bad_input_and_diverges_on_inconsistent_data<
     // while it stays put) keep the innovations far outside their
     // covariance: a typed divergence, then reset() starts afresh.
     let mut diverged = None;
+    let mut before = kalman.clone();
     for (k, (t, q, v, u, _)) in samples.iter().enumerate().skip(2) {
         let mut v = *v;
         v[0] += 1.0;
+        before.clone_from(&kalman);
         if let Err(e) = kalman.update(*t, q, &v, u) {
             diverged = Some((k, e));
             break;
@@ -190,6 +194,16 @@ fn rejects_bad_input_and_diverges_on_inconsistent_data<
     }
     let (k, e) = diverged.unwrap_or_else(|| panic!("{}: inconsistent speeds never diverged", G::NAME));
     assert!(matches!(e, Error::FilterDiverged { .. }), "{}: {e}", G::NAME);
+    // The divergence is found after the prediction was formed, and still
+    // leaves the filter as it was before the sample (the covariance is
+    // double-buffered: a step that is not taken must not have written the
+    // one in use): the next sample gives what it gives the filter as it was.
+    assert_eq!(kalman.state_std(), before.state_std(), "{}: the covariance moved", G::NAME);
+    assert_eq!(kalman.thrust_scale_std(), before.thrust_scale_std(), "{}: the covariance moved", G::NAME);
+    let (t, q, v, u, _) = samples[k + 1];
+    let after = kalman.clone().update(t, &q, &v, &u).map(|e| e.copied());
+    let reference = before.clone().update(t, &q, &v, &u).map(|e| e.copied());
+    assert_eq!(format!("{after:?}"), format!("{reference:?}"), "{}: the divergence left a trace", G::NAME);
     // The innovations pass the threshold within a few dozen samples, then
     // the streak runs its DIVERGENCE_SAMPLES.
     assert!(k <= 2 + estimator::DIVERGENCE_SAMPLES as usize + 50, "{}: diverged only at sample {k}", G::NAME);
