@@ -14,9 +14,9 @@ pub const ESTIMATOR_ALIGN: usize = 16;
 /// speeds, `nu` inputs, `nf` force components and `np` parameters whose
 /// largest generated work array set has `work` elements (integer and real
 /// together). The Kalman filter is the largest estimator: its covariance,
-/// double-buffered (2 nx^2 with nx = 2 nv + 2 nf + 1), dominates; the rest is its state, its
-/// settings, the model's parameters and the work arrays, with room to spare,
-/// rounded up to a cache line.
+/// double-buffered (2 nx^2 with nx = 2 nv + 2 nf + 1), dominates; the rest
+/// is its state, its settings, the model's parameters and the work arrays,
+/// with room to spare, rounded up to a cache line.
 pub const fn estimator_storage_bound(nq: usize, nv: usize, nu: usize, nf: usize, np: usize, work: usize) -> usize {
     let nx = 2 * nv + 2 * nf + 1;
     let words = 2 * nx * nx + 4 * nx + np + 2 * nq + 8 * nv + 4 * nf + 2 * nu + work + 64;

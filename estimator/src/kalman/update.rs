@@ -126,7 +126,6 @@ pub(crate) fn unit_update_pair<const NX: usize>(
 }
 
 /// Column i of P from its upper triangle (rows above i, then row i right of it).
-#[inline(always)]
 fn upper_column<const NX: usize>(p: &SMatrix<f64, NX, NX>, i: usize) -> SVector<f64, NX> {
     let mut c = SVector::<f64, NX>::zeros();
     c.rows_mut(0, i + 1).copy_from(&p.column(i).rows(0, i + 1));
